@@ -94,6 +94,14 @@ pub struct RoadScenario {
     /// `smooth`, `very_good`, `good`, `average`, `poor`, `very_poor`.
     pub class: String,
     pub seed: i32,
+    /// How the class is read (`vbi_table`, `per_cycle`, `per_radian`, `iso8608`; vbww-vehicle
+    /// road.rs). Absent: the fleet unit's default (`vbi_table`); only then is the parameter
+    /// left unset, so a swapped-in vehicle FMU without it still runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convention: Option<String>,
+    /// Explicit roughness coefficient A_r (m3/cycle at n0 = 1/(2 pi) cycle/m), overriding the class.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness_coefficient: Option<f64>,
 }
 
 impl Default for RoadScenario {
@@ -101,6 +109,8 @@ impl Default for RoadScenario {
         RoadScenario {
             class: "good".into(),
             seed: 3,
+            convention: None,
+            roughness_coefficient: None,
         }
     }
 }
@@ -173,6 +183,15 @@ impl Scenario {
                 "road.class = '{}': expected smooth, very_good, good, average, poor or very_poor",
                 self.road.class
             );
+        }
+        if let Some(name) = &self.road.convention {
+            vbww_vehicle::RoughnessConvention::from_name(name)
+                .with_context(|| format!("road.convention = '{name}'"))?;
+        }
+        if let Some(a_r) = self.road.roughness_coefficient {
+            if !(a_r.is_finite() && a_r > 0.0) {
+                bail!("road.roughness_coefficient = {a_r}: must be a positive A_r in m3/cycle");
+            }
         }
         if !(1..=f.count).contains(&self.run.assess_vehicle) {
             bail!(
@@ -313,6 +332,12 @@ pub fn apply_parameters(s: &Scenario, slaves: &mut [FmiSlave]) -> Result<()> {
                     ),
                     ("windOnVehicles".into(), s.wind.on_vehicles.to_string()),
                 ];
+                if let Some(convention) = &s.road.convention {
+                    p.push(("roadConvention".into(), convention.clone()));
+                }
+                if let Some(a_r) = s.road.roughness_coefficient {
+                    p.push(("roadRoughness".into(), a_r.to_string()));
+                }
                 for i in 1..=s.fleet.count {
                     p.push((format!("vehicle[{i}].speed0"), s.fleet.speed.to_string()));
                     p.push((format!("vehicle[{i}].lane"), s.fleet.lane.to_string()));

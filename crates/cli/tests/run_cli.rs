@@ -99,6 +99,59 @@ fn a_bad_scenario_value_is_named() {
     assert!(!dir.path().join("o/results.csv").exists());
 }
 
+/// The road keys reach the fleet unit: the Dodds & Robson "good" class (16e-6 m3/cycle) and an
+/// explicit A_r of 16e-6 give the same bits, the default VBI-table "good" (4e-6) a smoother ride,
+/// and a bad convention is named.
+#[test]
+fn road_convention_and_roughness_reach_the_fleet_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    // No wind, so the wheel loads vary with the road (and the bridge it excites) alone.
+    let calm = SHORT.replace("mean_speed = 15.0", "mean_speed = 0.0");
+    let with_road = |extra: &str| format!("{calm}[road]\nclass = \"good\"\n{extra}");
+    let results = |name: &str, extra: &str| {
+        let out = dir.path().join(name);
+        run_ok(&with_road(extra), &out, &fmu_dir());
+        std::fs::read_to_string(out.join("results.csv")).unwrap()
+    };
+    let dodds = results("dodds", "convention = \"per_cycle\"\n");
+    let explicit = results("explicit", "roughness_coefficient = 16e-6\n");
+    let default = results("default", "");
+    assert_eq!(dodds, explicit);
+    let column = |csv: &str, name: &str| -> Vec<f64> {
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let c = header.iter().position(|h| *h == name).unwrap();
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(c).unwrap().parse().unwrap())
+            .collect()
+    };
+    // Dynamic wheel load: standard deviation of Fz over the second half (the truck is on
+    // rough road by then); 4x the PSD is 2x the amplitude.
+    let std_dev = |v: Vec<f64>| {
+        let v = &v[v.len() / 2..];
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let ratio =
+        std_dev(column(&dodds, "contact[5].Fz")) / std_dev(column(&default, "contact[5].Fz"));
+    assert!(
+        (1.6..2.4).contains(&ratio),
+        "Dodds & Robson good / VBI-table good dynamic wheel load {ratio}"
+    );
+    let scenario = dir.path().join("bad.toml");
+    std::fs::write(&scenario, with_road("convention = \"bumpy\"\n")).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_vbww"))
+        .args(["run", scenario.to_str().unwrap(), "--out"])
+        .arg(dir.path().join("bad"))
+        .arg("--fmus")
+        .arg(fmu_dir())
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("road.convention = 'bumpy'"), "{err}");
+}
+
 #[test]
 fn a_swapped_vehicle_fmu_runs_with_no_code_change() {
     // Another vehicle FMU with the same interface: every vehicle simulated with the reduced

@@ -121,6 +121,7 @@ impl Monolithic {
         e.deck_rx_dot.copy_from_slice(&b.deck_rxdot);
         e.pile_v_dot.copy_from_slice(&b.pile_vdot);
         e.pile_v_ddot.copy_from_slice(&b.pile_vddot);
+        e.tower_v_dot.copy_from_slice(&b.tower_vdot);
         for (x, v) in e.vehicle_x.iter_mut().zip(&self.fleet_out.vehicles) {
             *x = v.x;
         }

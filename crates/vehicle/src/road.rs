@@ -4,12 +4,20 @@
 //! `phi(n) = A_r (n / n0)^-2`, `n1 <= n <= n2`, `n0 = 1/(2 pi)` cycle/m, A_r in m^3/cycle.
 //! The variance is `sigma^2 = A_r n0^2 (1/n1 - 1/n2)` (PHYSICS.md 12.3).
 //!
-//! Conventions for the class value (a factor 2 pi apart: do not mix them):
-//! * [`RoughnessConvention::PerCycle`] (default): A_r = phi(n0) in m^3/cycle, classes of
+//! Conventions for the class value (they differ by factors of 4 and 2 pi: do not mix them):
+//! * [`RoughnessConvention::VbiTable`] (default): the class table the vehicle-bridge
+//!   literature prints in m^3/cycle at n0 = 1/(2 pi) (very good 0-2, good 2-8, average 8-32,
+//!   poor 32-128 x 1e-6; Hindawi Adv. Civ. Eng. 2022, art. 9946957, Table 7), very poor
+//!   128-512 by extension; class values 1, 4, 16, 64, 256 x 1e-6 m^3/cycle (middle of 0-2,
+//!   geometric means above). Default because it is the reading that reproduces the paper's
+//!   road-dependent results with this vehicle model (crates/vehicle/README.md, "Calibration"):
+//!   the case study's comfort level (not uncomfortable at U = 10 m/s) and lateral rms, and the
+//!   sedan's RSC at very good and poor roads in Fig. 18; the Dodds & Robson classes are 4x
+//!   rougher and give the truck an OVTV of 0.55 at U = 10 m/s (paper 0.165).
+//! * [`RoughnessConvention::PerCycle`]: A_r = phi(n0) in m^3/cycle, classes of
 //!   Dodds & Robson (1973) as used by the Cai-Chen group, geometric means of the class ranges
 //!   (very good 2-8, good 8-32, average 32-128, poor 128-512, very poor 512-2048 x 1e-6):
-//!   4, 16, 64, 256, 1024 x 1e-6 m^3/cycle. Default because it is the form the paper's
-//!   literature (Huang & Wang 1992, Chen & Cai 2004) writes the PSD in.
+//!   4, 16, 64, 256, 1024 x 1e-6 m^3/cycle.
 //! * [`RoughnessConvention::PerRadian`]: the table "very good 0-2, good 2-8, average 8-32, poor
 //!   32-128 (very poor 128-512)" read as Phi(Omega0 = 1 rad/m) in m^3/rad; A_r = 2 pi Phi0.
 //!   Class values: 1, 4, 16, 64, 256 x 1e-6 m^3/rad (middle of 0-2, geometric means above).
@@ -55,9 +63,45 @@ pub enum RoadClass {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RoughnessConvention {
+    VbiTable,
     PerCycle,
     PerRadian,
     Iso8608,
+}
+
+impl RoughnessConvention {
+    /// Every convention, in the order of their names in scenario files and FMU parameters.
+    pub const ALL: [RoughnessConvention; 4] = [
+        RoughnessConvention::VbiTable,
+        RoughnessConvention::PerCycle,
+        RoughnessConvention::PerRadian,
+        RoughnessConvention::Iso8608,
+    ];
+
+    /// The name used in TOML files and the fleet unit's `roadConvention` parameter.
+    pub fn name(self) -> &'static str {
+        match self {
+            RoughnessConvention::VbiTable => "vbi_table",
+            RoughnessConvention::PerCycle => "per_cycle",
+            RoughnessConvention::PerRadian => "per_radian",
+            RoughnessConvention::Iso8608 => "iso8608",
+        }
+    }
+
+    /// The convention of a name, or an error listing the valid names.
+    pub fn from_name(name: &str) -> Result<Self, Error> {
+        Self::ALL
+            .into_iter()
+            .find(|c| c.name() == name)
+            .ok_or_else(|| {
+                invalid(
+                    "road",
+                    "convention",
+                    format!("'{name}'"),
+                    &format!("expected one of {}", Self::ALL.map(|c| c.name()).join(", ")),
+                )
+            })
+    }
 }
 
 /// n0 = 1/(2 pi) cycle/m.
@@ -78,6 +122,7 @@ impl RoadClass {
     pub fn roughness_coefficient(self, convention: RoughnessConvention) -> f64 {
         let i = self.index();
         match convention {
+            RoughnessConvention::VbiTable => [1.0e-6, 4.0e-6, 16.0e-6, 64.0e-6, 256.0e-6][i],
             RoughnessConvention::PerCycle => [4.0e-6, 16.0e-6, 64.0e-6, 256.0e-6, 1024.0e-6][i],
             RoughnessConvention::PerRadian => {
                 2.0 * std::f64::consts::PI * [1.0e-6, 4.0e-6, 16.0e-6, 64.0e-6, 256.0e-6][i]
@@ -120,7 +165,7 @@ impl Default for RoadSpec {
         RoadSpec {
             enabled: true,
             class: RoadClass::Good,
-            convention: RoughnessConvention::PerCycle,
+            convention: RoughnessConvention::VbiTable,
             roughness_coefficient: None,
             lowest_wavenumber: 0.005,
             highest_wavenumber: 3.0,

@@ -43,7 +43,7 @@ fn generated_profiles_match_the_class_psd_per_third_octave_band() {
         ..RoadSpec::default()
     };
     let a_r = spec.coefficient();
-    assert_eq!(a_r, 64.0e-6);
+    assert_eq!(a_r, 16.0e-6); // average in the default VBI-table reading
     let length = 12_000.0;
     let seg = 1 << 14; // 1638 m at 0.1 m
     let dx = 0.1;
@@ -173,11 +173,28 @@ fn conventions_differ_by_their_definitions() {
     // ISO 8608: G_d(0.1 cycle/m) = 16e-6 m^3 for class A (very good).
     let iso = at(RoadClass::VeryGood, RoughnessConvention::Iso8608);
     assert!((iso.psd(0.1) - 16.0e-6).abs() < 1e-18);
-    // Per-cycle default: phi(n0) = 16e-6 for good.
+    // Per-cycle Dodds & Robson: phi(n0) = 16e-6 for good.
     assert_eq!(
         at(RoadClass::Good, RoughnessConvention::PerCycle).psd(N0),
         16.0e-6
     );
+    // Default: the VBI table read per cycle, good = 4e-6 m^3/cycle, a factor 4 per class.
+    assert_eq!(
+        RoadSpec::default().convention,
+        RoughnessConvention::VbiTable
+    );
+    let vbi = |class| at(class, RoughnessConvention::VbiTable).psd(N0);
+    assert_eq!(vbi(RoadClass::Good), 4.0e-6);
+    assert_eq!(vbi(RoadClass::VeryGood), 1.0e-6);
+    assert_eq!(vbi(RoadClass::VeryPoor), 256.0e-6);
+    // Names round-trip, and a bad name is named in the error.
+    for c in RoughnessConvention::ALL {
+        assert_eq!(RoughnessConvention::from_name(c.name()).unwrap(), c);
+    }
+    let e = RoughnessConvention::from_name("smoothish")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'smoothish'") && e.contains("vbi_table"), "{e}");
 }
 
 #[test]

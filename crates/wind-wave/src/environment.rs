@@ -147,6 +147,9 @@ pub struct EnvironmentInputs {
     /// (layout order: foundation-major, levels from z = 0 down).
     pub pile_v_dot: Vec<f64>,
     pub pile_v_ddot: Vec<f64>,
+    /// Tower velocity (m/s) along +y at the tower load points (layout order), for the
+    /// relative wind of the tower drag (aerodynamic damping).
+    pub tower_v_dot: Vec<f64>,
     /// Vehicle reference positions x (m).
     pub vehicle_x: Vec<f64>,
 }
@@ -391,6 +394,7 @@ impl Environment {
             deck_rx_dot: vec![0.0; nd],
             pile_v_dot: vec![0.0; np],
             pile_v_ddot: vec![0.0; np],
+            tower_v_dot: vec![0.0; self.tower_count()],
             vehicle_x: vec![0.0; self.params.vehicle_count],
         }
     }
@@ -427,6 +431,7 @@ impl Environment {
         }
         check_len("pile_v_dot", i.pile_v_dot.len(), self.pile_point_count())?;
         check_len("pile_v_ddot", i.pile_v_ddot.len(), self.pile_point_count())?;
+        check_len("tower_v_dot", i.tower_v_dot.len(), self.tower_count())?;
         check_len("vehicle_x", i.vehicle_x.len(), self.params.vehicle_count)?;
         for (n, v) in [
             ("deck_fy", &o.deck_fy),
@@ -549,14 +554,17 @@ impl Environment {
             outputs.deck_fz[j] = f[1] * trib;
             outputs.deck_mx[j] = f[2] * trib;
         }
-        // Towers: ½ρ U² C_Dt W (1 + 2u/U) × tributary height.
+        // Towers: quasi-steady drag on the relative wind, linearised as the deck buffeting is,
+        // ½ρ C_Dt W h (U² + 2U (u − ẏ)) = ½ρ C_Dt W h U² (1 + 2(u − ẏ)/U): the −2U ẏ part is
+        // the tower's aerodynamic damping (written without dividing by U so U = 0 is fine).
         for (j, out) in outputs.tower_fy.iter_mut().enumerate() {
             *out = 0.0;
             if let (true, Some(field), Some(loc)) = (sw.wind_on_bridge, &self.wind_field, wind_loc)
             {
                 let u = field.table().at(loc, field.tower_u_column(j));
                 let mean = self.tower_mean[j];
-                *out = self.tower_factor[j] * mean * mean * (1.0 + 2.0 * u / mean);
+                let relative = u - inputs.tower_v_dot[j];
+                *out = self.tower_factor[j] * mean * (mean + 2.0 * relative);
             }
         }
         // Vehicles and mid-span.

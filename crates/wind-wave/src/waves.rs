@@ -64,8 +64,10 @@ pub struct WaveParams {
     /// Bonakdar et al. (2015) interference coefficient K_g applied to piles with a side-by-side
     /// neighbour (same y). Formula not recovered: default 1 (PHYSICS.md 12.5).
     pub interference_factor: f64,
-    /// Keep the added-mass term −ρ_w (C_M − 1) A ü_b of eq. (13). Turn off if the bridge model
-    /// already carries the hydrodynamic added mass of the piles (BRIDGE-DATA.md §4 lists one).
+    /// Apply the added-mass term −ρ_w (C_M − 1) A ü_b of eq. (13). Off by default: the
+    /// prototype bridge (BRIDGE-DATA.md §4, crates/bridge `pile_water`) already carries the
+    /// piles' hydrodynamic added mass ρ_w C_a A (C_a = 1) in its structural mass, and counting
+    /// it again here would add it twice. Turn on for a bridge model without it.
     pub added_mass_term: bool,
     /// Replace the TMA sea by one regular wave (for verification): height H (m) and the
     /// period T (s), snapped to the nearest grid frequency.
@@ -86,7 +88,7 @@ impl Default for WaveParams {
             gauss_points: 3,
             shelter_factor: 1.0,
             interference_factor: 1.0,
-            added_mass_term: true,
+            added_mass_term: false,
             regular_wave: None,
         }
     }

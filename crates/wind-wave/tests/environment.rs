@@ -430,3 +430,49 @@ fn aerodynamic_damping_in_the_global_frame() {
         );
     }
 }
+
+/// The tower drag is taken on the relative wind: a tower moving downwind at ẏ loses
+/// 2 K U ẏ of its drag (K = ½ρ C_D W h), the linearised aerodynamic damping, and the static
+/// part K U² is what a still tower sees without turbulence.
+#[test]
+fn tower_drag_uses_the_relative_wind() {
+    let mut e = env(&EnvironmentParams::default());
+    let mut i = e.inputs();
+    let mut still = e.outputs();
+    let mut moving = e.outputs();
+    e.step(2.0, &i, &mut still).unwrap();
+    let mut e2 = env(&EnvironmentParams::default());
+    let tower_speed = 0.2;
+    i.tower_v_dot.iter_mut().for_each(|v| *v = tower_speed);
+    e2.step(2.0, &i, &mut moving).unwrap();
+    for j in 0..e.tower_count() {
+        // With u the turbulence: still = K (U² + 2Uu), moving = K (U² + 2U(u − ẏ)).
+        let loss = still.tower_fy[j] - moving.tower_fy[j];
+        assert!(
+            loss > 0.0,
+            "tower point {j}: drag must drop when moving downwind"
+        );
+    }
+    // Deck forces do not depend on the tower motion.
+    assert_eq!(still.deck_fy, moving.deck_fy);
+    // The ratio loss / (2 ẏ) is K U; with a second speed the loss is linear in ẏ.
+    let mut e3 = env(&EnvironmentParams::default());
+    let mut twice = e3.outputs();
+    i.tower_v_dot
+        .iter_mut()
+        .for_each(|v| *v = 2.0 * tower_speed);
+    e3.step(2.0, &i, &mut twice).unwrap();
+    for j in 0..e.tower_count() {
+        let one = still.tower_fy[j] - moving.tower_fy[j];
+        let two = still.tower_fy[j] - twice.tower_fy[j];
+        assert!((two / one - 2.0).abs() < 1e-9, "point {j}: {one} {two}");
+    }
+    // Wrong input length is named.
+    let mut short = e.inputs();
+    short.tower_v_dot.pop();
+    assert!(e
+        .step(2.5, &short, &mut still)
+        .unwrap_err()
+        .to_string()
+        .contains("tower_v_dot"));
+}

@@ -133,6 +133,7 @@ fn morison_fixed_pile_regular_wave_closed_form() {
 fn morison_relative_form_pile_moving_with_the_water() {
     let params = WaveParams {
         regular_wave: Some((2.0, 20.0)),
+        added_mass_term: true,
         ..WaveParams::default()
     };
     let field =

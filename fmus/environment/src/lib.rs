@@ -4,10 +4,10 @@
 //!
 //! Inputs: deck motion at the deck load points `deck[j].v, .w, .rx, .vdot, .wdot, .rxdot`
 //! (self-excited forces), pile motion at the pile load points `pile[j].vdot, .vddot`
-//! (relative-velocity Morison), `vehicle[i].x`. Outputs: `deck[j].Fy, .Fz, .Mx`,
+//! (relative-velocity Morison), tower velocity `tower[j].vdot` (relative wind of the tower
+//! drag, i.e. its aerodynamic damping), `vehicle[i].x`. Outputs: `deck[j].Fy, .Fz, .Mx`,
 //! `tower[j].Fy`, `pile[j].Fy`, `vehicle[i].windU, .windW`, `foundation[f].eta`,
-//! `midspan.windU, .windW`. Tower loads are static + buffeting drag only (the paper's
-//! model), so the unit takes no tower motion.
+//! `midspan.windU, .windW`.
 #![forbid(unsafe_code)]
 
 use std::path::Path;
@@ -57,11 +57,13 @@ struct Slots {
     fetch: Slot,
     shelter: Slot,
     interference: Slot,
+    pile_added_mass: Slot,
     horizon: Slot,
     switches: [Slot; 4],
     layout_fingerprint: Slot,
     deck_in: Vec<[Slot; 6]>,
     pile_in: Vec<[Slot; 2]>,
+    tower_in: Vec<Slot>,
     vehicle_x: Vec<Slot>,
     deck_out: Vec<[Slot; 3]>,
     tower_out: Vec<Slot>,
@@ -141,6 +143,12 @@ fn build(config: &Config) -> Result<(Model, Slots), vbww_fmi::ModelError> {
         None,
         "Pile-group interference coefficient K_g (stand-in 1)",
     )?;
+    s.pile_added_mass = m.parameter(
+        "pileAddedMass",
+        Value::Boolean(p.waves.added_mass_term),
+        "Apply the Morison added-mass term -rho_w (C_M - 1) A a_pile; off by default because the \
+         bridge model carries the piles' hydrodynamic added mass in its structural mass",
+    )?;
     s.horizon = m.real_parameter(
         "horizon",
         200.0,
@@ -212,6 +220,14 @@ fn build(config: &Config) -> Result<(Model, Slots), vbww_fmi::ModelError> {
                 "Pile lateral acceleration at the load level",
             )?,
         ]);
+    }
+    for j in 1..=tower_points {
+        s.tower_in.push(m.real_input(
+            format!("tower[{j}].vdot"),
+            0.0,
+            Some("m/s"),
+            "Tower lateral velocity at the load point (relative wind of the tower drag)",
+        )?);
     }
     for i in 1..=p.vehicle_count {
         s.vehicle_x.push(m.real_input(
@@ -312,6 +328,9 @@ impl EnvironmentUnit {
             i.pile_v_dot[j] = values.real(row[0]);
             i.pile_v_ddot[j] = values.real(row[1]);
         }
+        for (v, slot) in i.tower_v_dot.iter_mut().zip(&self.slots.tower_in) {
+            *v = values.real(*slot);
+        }
         for (x, slot) in i.vehicle_x.iter_mut().zip(&self.slots.vehicle_x) {
             *x = values.real(*slot);
         }
@@ -400,6 +419,7 @@ impl CoSimUnit for EnvironmentUnit {
         p.waves.fetch = values.real(s.fetch);
         p.waves.shelter_factor = values.real(s.shelter);
         p.waves.interference_factor = values.real(s.interference);
+        p.waves.added_mass_term = values.boolean(s.pile_added_mass);
         p.switches.wind_on_bridge = values.boolean(s.switches[0]);
         p.switches.wind_on_vehicles = values.boolean(s.switches[1]);
         p.switches.waves = values.boolean(s.switches[2]);

@@ -18,7 +18,7 @@ use vbww_fmi::{
     Values,
 };
 use vbww_layout::BridgeLayout;
-use vbww_vehicle::{Fleet, FleetInputs, FleetOutputs, FleetSpec, RoadClass};
+use vbww_vehicle::{Fleet, FleetInputs, FleetOutputs, FleetSpec, RoadClass, RoughnessConvention};
 
 /// The packing configuration read from `resources/`.
 #[derive(Debug, Clone)]
@@ -81,6 +81,8 @@ struct ContactSlots {
 struct Slots {
     seed: Slot,
     road_class: Slot,
+    road_convention: Slot,
+    road_roughness: Slot,
     wind_on: Slot,
     driver_on: Slot,
     layout_fingerprint: Slot,
@@ -132,6 +134,19 @@ fn build(config: &Config) -> Result<(Model, Slots), vbww_fmi::ModelError> {
         "roadClass",
         Value::Integer(road_class_index(spec)),
         "Road class: 0 smooth, 1 very good, 2 good, 3 average, 4 poor, 5 very poor",
+    )?;
+    let road_convention = m.parameter(
+        "roadConvention",
+        Value::String(spec.road.convention.name().into()),
+        "How roadClass is read: vbi_table (default: 1, 4, 16, 64, 256e-6 m3/cycle), per_cycle \
+         (Dodds & Robson 4 ... 1024e-6), per_radian, iso8608",
+    )?;
+    let road_roughness = m.real_parameter(
+        "roadRoughness",
+        spec.road.roughness_coefficient.unwrap_or(0.0),
+        None, // m3/cycle: not a unit of the FMI unit table
+
+        "Roughness coefficient A_r = phi(n0 = 1/(2 pi) cycle/m) in m3/cycle overriding the class; 0: from roadClass",
     )?;
     let wind_on = m.parameter(
         "windOnVehicles",
@@ -287,6 +302,8 @@ fn build(config: &Config) -> Result<(Model, Slots), vbww_fmi::ModelError> {
         Slots {
             seed,
             road_class,
+            road_convention,
+            road_roughness,
             wind_on,
             driver_on,
             layout_fingerprint,
@@ -389,6 +406,19 @@ impl CoSimUnit for FleetUnit {
                 )))
             }
         }
+        spec.road.convention =
+            RoughnessConvention::from_name(values.string(self.slots.road_convention))
+                .map_err(|e| UnitError::new(format!("parameter roadConvention: {e}")))?;
+        let roughness = values.real(self.slots.road_roughness);
+        spec.road.roughness_coefficient = match roughness {
+            r if r == 0.0 => None,
+            r if r.is_finite() && r > 0.0 => Some(r),
+            r => {
+                return Err(UnitError::new(format!(
+                    "parameter roadRoughness = {r} must be a positive A_r in m3/cycle, or 0 for the class value"
+                )))
+            }
+        };
         spec.wind.enabled = values.boolean(self.slots.wind_on);
         spec.driver.enabled = values.boolean(self.slots.driver_on);
         for (n, (entry, s)) in spec
