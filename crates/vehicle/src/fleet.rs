@@ -596,6 +596,30 @@ impl Fleet {
         let v = &mut self.vehicles[i];
         let dir = v.direction;
         let speed = v.speed;
+        // Quasi-static wind loads (paper eq. 12), sampled once per communication step like the
+        // bridge's wind loads: wind at the end of the step, body velocity at its start
+        // (explicit). The sub-steps are there for the stiff tyre modes; the wind field (2 Hz
+        // cut-off) varies over 50 steps per period, so per-sub-step sampling bought nothing but
+        // an atan2, a sincos and six table look-ups per sub-step.
+        v.excitation.body_loads = if wind.enabled {
+            let body_lateral_global = dir * v.response.body_velocity[body::LATERAL];
+            let relative = if wind.subtract_body_lateral_velocity {
+                end_wind.wind_u - body_lateral_global
+            } else {
+                end_wind.wind_u
+            };
+            v.aero
+                .loads(
+                    speed,
+                    relative,
+                    end_wind.wind_w,
+                    wind.include_vertical_wind,
+                    dir,
+                )
+                .0
+        } else {
+            Default::default()
+        };
         for j in 1..=substeps {
             let tau_start = (j - 1) as f64 / substeps as f64;
             let tau = j as f64 / substeps as f64;
@@ -647,24 +671,7 @@ impl Fleet {
                     ex.wheel_lateral_force[w] = front_force;
                 }
             }
-            // Wind loads with the start-of-sub-step body velocity (explicit).
-            ex.body_loads = if wind.enabled {
-                let u = lerp(v.previous_wind.wind_u, end_wind.wind_u, tau);
-                let wv = lerp(v.previous_wind.wind_w, end_wind.wind_w, tau);
-                let body_lateral_global = dir * v.response.body_velocity[body::LATERAL];
-                let relative = if wind.subtract_body_lateral_velocity {
-                    u - body_lateral_global
-                } else {
-                    u
-                };
-                v.aero
-                    .loads(speed, relative, wv, wind.include_vertical_wind, dir)
-                    .0
-            } else {
-                Default::default()
-            };
-            let excitation = *ex;
-            v.model.step(hs, &excitation, &mut v.response)?;
+            v.model.step(hs, &v.excitation, &mut v.response)?;
         }
         v.previous_contacts = *end;
         v.previous_wind = *end_wind;
