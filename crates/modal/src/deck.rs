@@ -24,6 +24,7 @@
 //! A point outside `[x of the first deck node, x of the last deck node]` is off the bridge
 //! (INTERFACE.md "fleet": rigid road): zero motion, no force.
 
+use crate::aligned::AlignedVec;
 use crate::basis::{ModalBasis, DOFS_PER_NODE};
 use crate::error::Error;
 
@@ -70,7 +71,7 @@ pub struct DeckInterpolator {
     x: Vec<f64>,
     modes: usize,
     stride: usize,
-    table: Vec<f64>,
+    table: AlignedVec,
 }
 
 /// Mode vectors inside the stepper are padded with zeros to a multiple of this length.
@@ -108,7 +109,7 @@ impl DeckInterpolator {
             x: deck.nodes.iter().map(|p| p[0]).collect(),
             modes,
             stride,
-            table,
+            table: AlignedVec::from_slice(&table),
         })
     }
 

@@ -4,22 +4,31 @@
 //! step, `t + h`; every output after the step is at `t + h`):
 //!
 //! 1. the contact positions at `t + h` give each contact's element and interpolation
-//!    weights ([`crate::deck`]) and its modal rows `Φ_v`, `Φ_w`; the contact forces, the deck
-//!    loads (at fixed, precomputed rows), the tower and the pile loads are projected on the
-//!    modes, `f = Σ Fᵀ Φ` (work-consistent);
-//! 2. average-acceleration Newmark ([`crate::newmark`]) advances every mode to `t + h`;
-//! 3. the same rows, transposed, give the motion at the contacts and load points at `t + h`.
+//!    weights ([`crate::deck`]); the contact forces are summed into nodal loads of the deck
+//!    nodes they touch and projected on the modes through the nodes' mode vectors,
+//!    `f = Σ Fᵀ Φ` (work-consistent);
+//! 2. the deck, tower and pile loads and the mid-span monitor are one mode-major table,
+//!    done four modes at a time: the block's modal force (added to the contacts' share),
+//!    average-acceleration Newmark ([`crate::newmark`]) for the block's modes, then the
+//!    block's share of the response at those points, while the block's rows are in L1;
+//! 3. the touched nodes' values and rates, and from them the motion at the contacts.
 //!
-//! Nothing is allocated in a step: the rows of every point are preallocated at construction.
+//! Nothing is allocated in a step: every buffer is preallocated at construction.
+//!
+//! Deterministic: the same inputs and state give the same outputs bit for bit, on every
+//! instruction set (kernels.rs). The summation order is fixed by the code, not by the data
+//! layout: it changed (round-off only) when the fixed points moved to the mode-major table
+//! and the contacts of one element were summed before adding them to its nodes.
 
 use serde::{Deserialize, Serialize};
 use vbww_layout::BridgeLayout;
 
+use crate::aligned::AlignedVec;
 use crate::basis::{ModalBasis, NodeSet, DOFS_PER_NODE};
 use crate::deck::{padded, DeckInterpolator, DeckWeights, NODE_DOFS};
 use crate::error::{invalid, Error};
-use crate::kernels::{axpy1, axpy2, axpy3, axpy5, dots, dots5};
-use crate::newmark::{ModalNewmark, NewmarkParams};
+use crate::kernels::{axpy5, axpy_modes, dots4, dots5, LANES};
+use crate::newmark::{ModalNewmark, NewmarkParams, StepCoefficients};
 
 /// Modal damping used by the stepper.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -151,18 +160,25 @@ pub struct BridgeDynamics {
     n_deck: usize,
     n_tower: usize,
     n_pile: usize,
-    /// Rows of the deck load points: per point `[v, w, rx]`, each `stride` long.
-    deck_rows: Vec<f64>,
-    /// Rows of the tower points: per point `[ux, uy]`.
-    tower_rows: Vec<f64>,
-    /// Rows of the pile points: per point `[uy]`.
-    pile_rows: Vec<f64>,
-    /// Rows of the mid-span monitor `[v, w, rx]`.
-    midspan_rows: Vec<f64>,
+    /// The deck, tower and pile load points and the mid-span monitor as one mode-major
+    /// table, `fixed_table[m * fixed.len + e]` for mode `m` (`stride` modes, the padding
+    /// zero) and entry `e` ([`FixedLayout`]): the fixed points are done a block of modes at
+    /// a time, force, Newmark and response while the block's rows are in L1.
+    fixed_table: AlignedVec,
+    fixed: FixedLayout,
+    /// The loads at the entries of the fixed table (zero at the padding and the monitor).
+    fixed_loads: AlignedVec,
+    /// The response at the entries: the first vector of each group, then the second
+    /// ([`FixedLayout`]), `fixed.len` each.
+    fixed_out: AlignedVec,
     midspan_x: f64,
-    /// Per contact, the weights at its latest position and its coefficients on the ten
-    /// nodal values of its element.
-    contact_weights: Vec<DeckWeights>,
+    /// Per contact, where its latest position lies: the left node of its element
+    /// ([`OFF_DECK`] off the deck), its Hermite functions and its local coordinate
+    /// ([`DeckWeights`]). Kept as plain arrays: copying `DeckWeights` values through memory
+    /// compiled to partial, overlapping moves that stalled on store forwarding.
+    contact_element: Vec<usize>,
+    contact_hermite: Vec<[f64; 4]>,
+    contact_s: Vec<f64>,
     /// Per contact, its y at the latest position (m).
     contact_y: Vec<f64>,
     /// Contacts are mapped through the deck nodes they touch: their forces are summed into
@@ -176,9 +192,9 @@ pub struct BridgeDynamics {
     node_is_touched: Vec<bool>,
     touched_nodes: Vec<usize>,
     /// Modal force of the step (padded).
-    force: Vec<f64>,
+    force: AlignedVec,
     /// Padded copies of q, q̇, q̈ for the output kernels.
-    modal_padded: Vec<f64>,
+    modal_padded: AlignedVec,
 }
 
 impl BridgeDynamics {
@@ -228,48 +244,58 @@ impl BridgeDynamics {
         };
 
         let deck_points = layout.deck_load_points();
-        let mut deck_rows = vec![0.0; deck_points.len() * 3 * stride];
+        let tower_points = layout.tower_load_points();
+        let pile_points = layout.pile_load_points();
+        let fixed = FixedLayout::new(deck_points.len(), tower_points.len(), pile_points.len());
+        // The rows are built point by point (each `stride` long), then transposed into the
+        // mode-major table.
+        let mut fixed_table = vec![0.0; stride * fixed.len];
+        let mut put = |entry: usize, row: &[f64]| {
+            for (m, &v) in row.iter().enumerate() {
+                fixed_table[m * fixed.len + entry] = v;
+            }
+        };
+        let mut rows = vec![0.0; 3 * stride];
         for (j, p) in deck_points.iter().enumerate() {
             let w = on_deck_axis(format!("deck[{j}].x"), p.x)?;
-            let rows = &mut deck_rows[j * 3 * stride..(j + 1) * 3 * stride];
             let (rv, rest) = rows.split_at_mut(stride);
             let (rw, rr) = rest.split_at_mut(stride);
             deck.rows(&w, 0.0, 0.0, rv, rw, rr);
+            for r in 0..3 {
+                put(fixed.deck(j, r), &rows[r * stride..(r + 1) * stride]);
+            }
         }
 
         let midspan_x = params.midspan_x.unwrap_or(match layout.tower_x.as_slice() {
             [first_tower, .., last_tower] => 0.5 * (first_tower + last_tower),
             _ => 0.5 * layout.deck_length,
         });
-        let mut midspan_rows = vec![0.0; 3 * stride];
         {
             let w = on_deck_axis("params.midspan_x".to_string(), midspan_x)?;
-            let (rv, rest) = midspan_rows.split_at_mut(stride);
+            let (rv, rest) = rows.split_at_mut(stride);
             let (rw, rr) = rest.split_at_mut(stride);
             deck.rows(&w, 0.0, 0.0, rv, rw, rr);
+            for r in 0..3 {
+                put(fixed.midspan + r, &rows[r * stride..(r + 1) * stride]);
+                put(fixed.midspan_rates + r, &rows[r * stride..(r + 1) * stride]);
+            }
         }
 
-        let tower_points = layout.tower_load_points();
-        let mut tower_rows = vec![0.0; tower_points.len() * 2 * stride];
         for (j, p) in tower_points.iter().enumerate() {
             let weights =
                 vertical_weights(&basis.tower, "tower", &layout.tower_x, p.tower, p.z, j)?;
-            let rows = &mut tower_rows[j * 2 * stride..(j + 1) * 2 * stride];
-            accumulate_node_rows(&basis.tower, &weights, &[0, 1], modes, stride, rows);
+            rows.fill(0.0);
+            accumulate_node_rows(&basis.tower, &weights, &[0, 1], modes, stride, &mut rows);
+            for r in 0..2 {
+                put(fixed.tower(j, r), &rows[r * stride..(r + 1) * stride]);
+            }
         }
-        let pile_points = layout.pile_load_points();
-        let mut pile_rows = vec![0.0; pile_points.len() * stride];
         for (j, p) in pile_points.iter().enumerate() {
             let weights =
                 vertical_weights(&basis.pile, "pile", &layout.tower_x, p.foundation, p.z, j)?;
-            accumulate_node_rows(
-                &basis.pile,
-                &weights,
-                &[1],
-                modes,
-                stride,
-                &mut pile_rows[j * stride..(j + 1) * stride],
-            );
+            rows.fill(0.0);
+            accumulate_node_rows(&basis.pile, &weights, &[1], modes, stride, &mut rows);
+            put(fixed.pile(j), &rows[..stride]);
         }
 
         Ok(Self {
@@ -284,19 +310,21 @@ impl BridgeDynamics {
             n_deck: deck_points.len(),
             n_tower: tower_points.len(),
             n_pile: pile_points.len(),
-            deck_rows,
-            tower_rows,
-            pile_rows,
-            midspan_rows,
+            fixed_loads: AlignedVec::zeros(fixed.len),
+            fixed_out: AlignedVec::zeros(2 * fixed.len),
+            fixed_table: AlignedVec::from_slice(&fixed_table),
+            fixed,
             midspan_x,
-            contact_weights: vec![DeckWeights::default(); n_contacts],
+            contact_element: vec![OFF_DECK; n_contacts],
+            contact_hermite: vec![[0.0; 4]; n_contacts],
+            contact_s: vec![0.0; n_contacts],
             contact_y: vec![0.0; n_contacts],
             node_loads: vec![[0.0; NODE_DOFS]; basis.deck.nodes.len()],
             node_motion: vec![[0.0; 2 * NODE_DOFS]; basis.deck.nodes.len()],
             node_is_touched: vec![false; basis.deck.nodes.len()],
             touched_nodes: Vec::with_capacity(basis.deck.nodes.len()),
-            force: vec![0.0; stride],
-            modal_padded: vec![0.0; 3 * stride],
+            force: AlignedVec::zeros(stride),
+            modal_padded: AlignedVec::zeros(3 * stride),
         })
     }
 
@@ -406,8 +434,10 @@ impl BridgeDynamics {
                     &format!("must be {expected}"),
                 ));
             }
-            // Sum-then-test: one branch per list; the index is looked for only on failure.
-            if !values.iter().fold(0.0, |acc, v| acc + v * 0.0).is_finite() {
+            // One branch per list; the index is looked for only on failure. A bitwise `&`
+            // of the tests (no early exit, no floating-point sum whose order would be
+            // fixed) vectorises; a sum would be one serial chain of ~800 additions a step.
+            if !values.iter().fold(true, |ok, v| ok & v.is_finite()) {
                 let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
                 return Err(invalid(
                     format!("inputs.{name}[{i}]"),
@@ -456,16 +486,12 @@ impl BridgeDynamics {
         simd.dispatch(AssembleForce { this: self, inputs })
     }
 
-    /// [`Self::evaluate_kernel`] compiled for the widest instruction set available, after
-    /// copying the modal state into the padded vectors and evaluating the touched nodes.
-    fn evaluate(&mut self, outputs: &mut BridgeOutputs) {
-        let (m, s) = (self.modes, self.stride);
-        self.modal_padded[..m].copy_from_slice(self.newmark.q());
-        self.modal_padded[s..s + m].copy_from_slice(self.newmark.q_dot());
-        self.modal_padded[2 * s..2 * s + m].copy_from_slice(self.newmark.q_ddot());
-        self.simd.dispatch(NodeMotion { this: self });
-        self.simd.dispatch(Evaluate {
+    /// [`Self::pass_kernel`] compiled for the widest instruction set available.
+    fn pass(&mut self, pass: Pass, outputs: Option<&mut BridgeOutputs>) {
+        let simd = self.simd;
+        simd.dispatch(FixedAndRespond {
             this: self,
+            pass,
             outputs,
         })
     }
@@ -484,44 +510,62 @@ impl BridgeDynamics {
     }
 
     /// Locates the contacts at their input positions, sums their forces into nodal loads
-    /// of the touched deck nodes, and projects every input force on the modes into
-    /// `self.force`.
+    /// of the touched deck nodes and projects them on the modes into `self.force`; copies
+    /// the fixed points' loads into table order for [`Self::fixed_kernel`].
     #[inline(always)]
     fn assemble_force_kernel<S: pulp::Simd>(&mut self, simd: S, inputs: &BridgeInputs) {
         let m = self.stride;
-        let force = &mut self.force[..m];
-        force.fill(0.0);
         let h_road = self.road_above_axis;
         for &n in &self.touched_nodes {
             self.node_is_touched[n] = false;
         }
         self.touched_nodes.clear();
+        // Per contact, its nodal loads on its element's two nodes. The contacts of a run on
+        // one element (the wheels of an axle, next to each other in the list) are summed in
+        // registers and added to the nodes once per run: summing through the nodes' memory
+        // would chain every contact on the previous one's store. Likewise the previous
+        // contact's x and weights stay in registers.
+        let mut previous_x = f64::NAN;
+        let mut previous = (OFF_DECK, [0.0; 4], 0.0);
+        let mut run: Option<(usize, [[f64; NODE_DOFS]; 2])> = None;
         for k in 0..self.n_contacts {
-            let weights = self
-                .deck
-                .weights_near(inputs.contact_x[k], self.contact_weights[k].element);
-            self.contact_weights[k] = weights;
-            if !weights.on_deck {
+            let x = inputs.contact_x[k];
+            // The weights are a function of x alone (`weights_near`): the wheels of an axle
+            // share them (no second division and search).
+            let (element, hermite, s) = if x == previous_x {
+                previous
+            } else {
+                let w = self.deck.weights_near(x, self.contact_element[k]);
+                let element = if w.on_deck { w.element } else { OFF_DECK };
+                (element, w.hermite, w.s)
+            };
+            (previous_x, previous) = (x, (element, hermite, s));
+            self.contact_element[k] = element;
+            self.contact_hermite[k] = hermite;
+            self.contact_s[k] = s;
+            if element == OFF_DECK {
                 continue;
             }
             let y = inputs.contact_y[k];
             self.contact_y[k] = y;
             let (fy, fz) = (inputs.contact_fy[k], inputs.contact_fz[k]);
-            // Work-consistent: the transpose of the interpolation in `evaluate_kernel`
+            // Work-consistent: the transpose of the interpolation in `contact_outputs`
             // (`DeckInterpolator::coefficients`): per node `[uy, uz, rx, ry, rz]` loads
             // `[N Fy, N Fz, l (y Fz − h Fy), −N' Fz, N' Fy]` with (N, N', l) = (N1, N2, 1 − s)
             // at node a and (N3, N4, s) at node b.
-            let [n1, n2, n3, n4] = weights.hermite;
+            let [n1, n2, n3, n4] = hermite;
             let torque = y * fz - h_road * fy;
-            let sides = [(n1, n2, 1.0 - weights.s), (n3, n4, weights.s)];
-            for (side, (n, slope, lin)) in sides.into_iter().enumerate() {
-                let node = weights.element + side;
-                if !self.node_is_touched[node] {
-                    self.node_is_touched[node] = true;
-                    self.touched_nodes.push(node);
-                    self.node_loads[node] = [0.0; NODE_DOFS];
+            let sides = [(n1, n2, 1.0 - s), (n3, n4, s)];
+            let acc = match &mut run {
+                Some((run_element, acc)) if *run_element == element => acc,
+                _ => {
+                    if let Some((run_element, acc)) = run.take() {
+                        self.add_node_loads(run_element, &acc);
+                    }
+                    &mut run.insert((element, [[0.0; NODE_DOFS]; 2])).1
                 }
-                let load = &mut self.node_loads[node];
+            };
+            for (load, (n, slope, lin)) in acc.iter_mut().zip(sides) {
                 load[0] += n * fy;
                 load[1] += n * fz;
                 load[2] += lin * torque;
@@ -529,65 +573,231 @@ impl BridgeDynamics {
                 load[4] += slope * fy;
             }
         }
-        for &n in &self.touched_nodes {
-            axpy5(simd, &self.node_loads[n], self.deck.node_block(n), force);
+        if let Some((element, acc)) = run {
+            self.add_node_loads(element, &acc);
         }
-        for j in 0..self.n_deck {
-            let rows = &self.deck_rows[j * 3 * m..(j + 1) * 3 * m];
-            let (rv, rw, rr) = (&rows[..m], &rows[m..2 * m], &rows[2 * m..]);
-            axpy3(
+        let force = &mut self.force[..m];
+        force.fill(0.0);
+        // Two nodes per pass (kernels.rs: the force chunk stays in a register between them;
+        // the same multiply-adds in the same order as one node at a time).
+        let deck = &self.deck;
+        let loads = &self.node_loads;
+        let mut pairs = self.touched_nodes.chunks_exact(2);
+        for pair in &mut pairs {
+            let (a, b) = (pair[0], pair[1]);
+            axpy5(
                 simd,
-                [inputs.deck_fy[j], inputs.deck_fz[j], inputs.deck_mx[j]],
-                [rv, rw, rr],
+                [&loads[a], &loads[b]],
+                [deck.node_block(a), deck.node_block(b)],
                 force,
             );
+        }
+        for &a in pairs.remainder() {
+            axpy5(simd, [&loads[a]], [deck.node_block(a)], force);
+        }
+        let (fixed, fl) = (&self.fixed, &mut self.fixed_loads);
+        for j in 0..self.n_deck {
+            fl[fixed.deck(j, 0)] = inputs.deck_fy[j];
+            fl[fixed.deck(j, 1)] = inputs.deck_fz[j];
+            fl[fixed.deck(j, 2)] = inputs.deck_mx[j];
         }
         for j in 0..self.n_tower {
-            let rows = &self.tower_rows[j * 2 * m..(j + 1) * 2 * m];
-            axpy2(
-                simd,
-                inputs.tower_fx[j],
-                &rows[..m],
-                inputs.tower_fy[j],
-                &rows[m..],
-                force,
-            );
+            fl[fixed.tower(j, 0)] = inputs.tower_fx[j];
+            fl[fixed.tower(j, 1)] = inputs.tower_fy[j];
         }
         for j in 0..self.n_pile {
-            axpy1(
-                simd,
-                inputs.pile_fy[j],
-                &self.pile_rows[j * m..(j + 1) * m],
-                force,
-            );
+            fl[fixed.pile(j)] = inputs.pile_fy[j];
         }
     }
 
-    /// Evaluates every output from the current modal state and contact rows.
+    /// Adds the loads of a run of contacts on `element` to its two nodes, marking them
+    /// touched.
+    fn add_node_loads(&mut self, element: usize, loads: &[[f64; NODE_DOFS]; 2]) {
+        for (side, load) in loads.iter().enumerate() {
+            let node = element + side;
+            if self.node_is_touched[node] {
+                for (total, l) in self.node_loads[node].iter_mut().zip(load) {
+                    *total += l;
+                }
+            } else {
+                self.node_is_touched[node] = true;
+                self.touched_nodes.push(node);
+                self.node_loads[node] = *load;
+            }
+        }
+    }
+
+    /// The fixed points, a block of [`FIXED_BLOCK`] modes at a time while the block's rows
+    /// of the mode-major table are in L1: adds the fixed loads' modal force `Φᵀ F` to
+    /// `self.force` (which holds the contacts' share) if `pass.add_force`, advances the
+    /// block's modes if `pass.advance`, and accumulates the block's response at the fixed
+    /// points into `self.fixed_out` if `pass.respond`. So the table is read once a step
+    /// instead of twice (once for the force, once for the response).
     #[inline(always)]
-    fn evaluate_kernel<S: pulp::Simd>(&self, simd: S, outputs: &mut BridgeOutputs) {
-        let m = self.stride;
-        let (q, rest) = self.modal_padded.split_at(m);
-        let (qd, qdd) = rest.split_at(m);
+    fn fixed_kernel<S: pulp::Simd>(&mut self, simd: S, pass: &Pass) {
+        const B: usize = FIXED_BLOCK;
+        let Self {
+            fixed_table,
+            fixed,
+            fixed_loads,
+            fixed_out,
+            force,
+            newmark,
+            modes,
+            stride,
+            ..
+        } = self;
+        let (len, modes) = (fixed.len, *modes);
+        let (out1, out2) = fixed_out.split_at_mut(len);
+        if pass.respond {
+            out1.fill(0.0);
+            out2.fill(0.0);
+        }
+        let loads = &fixed_loads[..len];
+        // The two groups of entries ([`FixedLayout`]).
+        let groups = [(0, fixed.tower_start), (fixed.tower_start, len)];
+        let block_rows = |m0: usize| {
+            let mut rows: [&[f64]; B] = [&[]; B];
+            for (b, row) in rows.iter_mut().enumerate() {
+                *row = &fixed_table[(m0 + b) * len..(m0 + b + 1) * len];
+            }
+            rows
+        };
+        // Blocks up to the last real mode (`stride` is a multiple of B, so a block never
+        // reads past the table; a block of padding modes only would add zeros). The force
+        // of the next block is computed before the response of this one, so that its
+        // multiply-adds overlap the latency of this block's reduction and Newmark update
+        // (software pipelining; the same arithmetic as one block at a time).
+        let end = modes.min(*stride);
+        let mut next_force = if pass.add_force && end > 0 {
+            dots4(simd, block_rows(0), loads)
+        } else {
+            [0.0; B]
+        };
+        for m0 in (0..end).step_by(B) {
+            let rows = block_rows(m0);
+            if pass.add_force {
+                for (f, d) in force[m0..m0 + B].iter_mut().zip(next_force) {
+                    *f += d;
+                }
+            }
+            if let Some(k) = &pass.advance {
+                let real = m0..(m0 + B).min(modes);
+                for (m, &f) in real.clone().zip(&force[real]) {
+                    newmark.advance_mode(k, m, f);
+                }
+            }
+            if pass.add_force && m0 + B < end {
+                next_force = dots4(simd, block_rows(m0 + B), loads);
+            }
+            if pass.respond {
+                // The padding modes respond with zero.
+                let mut u = [[0.0; B]; 3];
+                let real = m0..(m0 + B).min(modes);
+                let state = [newmark.q(), newmark.q_dot(), newmark.q_ddot()];
+                for (u, state) in u.iter_mut().zip(state) {
+                    u[..real.len()].copy_from_slice(&state[real.clone()]);
+                }
+                // Deck points and the monitor: q, q̇; towers, piles and the monitor: q̇, q̈.
+                let vectors = [(0, 1), (1, 2)];
+                for ((start, end), (v1, v2)) in groups.into_iter().zip(vectors) {
+                    let mut group_rows: [&[f64]; B] = [&[]; B];
+                    for (g, r) in group_rows.iter_mut().zip(rows) {
+                        *g = &r[start..end];
+                    }
+                    axpy_modes(
+                        simd,
+                        group_rows,
+                        u[v1],
+                        u[v2],
+                        &mut out1[start..end],
+                        &mut out2[start..end],
+                    );
+                }
+            }
+        }
+        if let Some(k) = &pass.advance {
+            newmark.end_step(k);
+        }
+    }
+
+    /// One pass after the contact force: the fixed points ([`Self::fixed_kernel`]), then,
+    /// if `pass.respond`, every output (the fixed points', the touched nodes' motion and
+    /// the contacts' from it).
+    #[inline(always)]
+    fn pass_kernel<S: pulp::Simd>(
+        &mut self,
+        simd: S,
+        pass: &Pass,
+        outputs: Option<&mut BridgeOutputs>,
+    ) {
+        self.fixed_kernel(simd, pass);
+        let Some(outputs) = outputs else {
+            return;
+        };
+        let (m, s) = (self.modes, self.stride);
+        self.modal_padded[..m].copy_from_slice(self.newmark.q());
+        self.modal_padded[s..s + m].copy_from_slice(self.newmark.q_dot());
+        self.modal_padded[2 * s..2 * s + m].copy_from_slice(self.newmark.q_ddot());
+        self.fixed_outputs(outputs);
+        self.node_motion_kernel(simd);
+        self.contact_outputs(outputs);
+    }
+
+    /// The outputs at the deck, tower and pile points and the mid-span monitor, from
+    /// `self.fixed_out`.
+    fn fixed_outputs(&self, outputs: &mut BridgeOutputs) {
+        let f = &self.fixed;
+        let (o1, o2) = self.fixed_out.split_at(f.len);
+        for j in 0..self.n_deck {
+            outputs.deck_v[j] = o1[f.deck(j, 0)];
+            outputs.deck_w[j] = o1[f.deck(j, 1)];
+            outputs.deck_rx[j] = o1[f.deck(j, 2)];
+            outputs.deck_vdot[j] = o2[f.deck(j, 0)];
+            outputs.deck_wdot[j] = o2[f.deck(j, 1)];
+            outputs.deck_rxdot[j] = o2[f.deck(j, 2)];
+        }
+        for j in 0..self.n_tower {
+            outputs.tower_udot[j] = o1[f.tower(j, 0)];
+            outputs.tower_vdot[j] = o1[f.tower(j, 1)];
+            outputs.tower_uddot[j] = o2[f.tower(j, 0)];
+            outputs.tower_vddot[j] = o2[f.tower(j, 1)];
+        }
+        for j in 0..self.n_pile {
+            outputs.pile_vdot[j] = o1[f.pile(j)];
+            outputs.pile_vddot[j] = o2[f.pile(j)];
+        }
+        let (c, r) = (f.midspan, f.midspan_rates);
+        outputs.midspan = MidspanMotion {
+            v: o1[c],
+            w: o1[c + 1],
+            rx: o1[c + 2],
+            vddot: o2[r],
+            wddot: o2[r + 1],
+            rxddot: o2[r + 2],
+        };
+    }
+
+    /// The contact outputs from the motion of the touched nodes (scalar).
+    #[inline(always)]
+    fn contact_outputs(&self, outputs: &mut BridgeOutputs) {
         outputs.time = self.newmark.time();
         for k in 0..self.n_contacts {
-            let weights = &self.contact_weights[k];
-            if !weights.on_deck {
+            let element = self.contact_element[k];
+            if element == OFF_DECK {
                 outputs.contact_v[k] = 0.0;
                 outputs.contact_w[k] = 0.0;
                 outputs.contact_vdot[k] = 0.0;
                 outputs.contact_wdot[k] = 0.0;
                 continue;
             }
-            let (a, b) = (
-                &self.node_motion[weights.element],
-                &self.node_motion[weights.element + 1],
-            );
+            let (a, b) = (&self.node_motion[element], &self.node_motion[element + 1]);
             // deck.rs: cubic Hermite for bending (dw/dx = −ry, dv/dx = +rz), linear torsion,
             // lever arms w = w_axis + y rx, v = v_axis − h rx. `a`, `b`: [uy, uz, rx, ry, rz]
             // then their rates.
-            let [n1, n2, n3, n4] = weights.hermite;
-            let (la, lb) = (1.0 - weights.s, weights.s);
+            let [n1, n2, n3, n4] = self.contact_hermite[k];
+            let s = self.contact_s[k];
+            let (la, lb) = (1.0 - s, s);
             let (y, h) = (self.contact_y[k], self.road_above_axis);
             let motion = |o: usize| {
                 let rx = la * a[o + 2] + lb * b[o + 2];
@@ -601,41 +811,6 @@ impl BridgeDynamics {
             outputs.contact_vdot[k] = vd;
             outputs.contact_wdot[k] = wd;
         }
-        for j in 0..self.n_deck {
-            let rows = &self.deck_rows[j * 3 * m..(j + 1) * 3 * m];
-            let [[v, vd], [w, wd], [r, rd]] =
-                dots(simd, [&rows[..m], &rows[m..2 * m], &rows[2 * m..]], q, qd);
-            outputs.deck_v[j] = v;
-            outputs.deck_w[j] = w;
-            outputs.deck_rx[j] = r;
-            outputs.deck_vdot[j] = vd;
-            outputs.deck_wdot[j] = wd;
-            outputs.deck_rxdot[j] = rd;
-        }
-        for j in 0..self.n_tower {
-            let rows = &self.tower_rows[j * 2 * m..(j + 1) * 2 * m];
-            let [[ud, udd], [vd, vdd]] = dots(simd, [&rows[..m], &rows[m..]], qd, qdd);
-            outputs.tower_udot[j] = ud;
-            outputs.tower_uddot[j] = udd;
-            outputs.tower_vdot[j] = vd;
-            outputs.tower_vddot[j] = vdd;
-        }
-        for j in 0..self.n_pile {
-            let [[vd, vdd]] = dots(simd, [&self.pile_rows[j * m..(j + 1) * m]], qd, qdd);
-            outputs.pile_vdot[j] = vd;
-            outputs.pile_vddot[j] = vdd;
-        }
-        let r = &self.midspan_rows;
-        let [[v, vdd], [w, wdd], [rx, rxdd]] =
-            dots(simd, [&r[..m], &r[m..2 * m], &r[2 * m..]], q, qdd);
-        outputs.midspan = MidspanMotion {
-            v,
-            w,
-            rx,
-            vddot: vdd,
-            wddot: wdd,
-            rxddot: rxdd,
-        };
     }
 
     /// Advances from `t` to `t + h`. `inputs` are the values at `t + h` (contact positions
@@ -649,8 +824,13 @@ impl BridgeDynamics {
         self.check_inputs(inputs)?;
         self.check_outputs(outputs)?;
         self.assemble_force(inputs);
-        self.newmark.step(h, &self.force[..self.modes])?;
-        self.evaluate(outputs);
+        let advance = Some(self.newmark.begin_step(h)?);
+        let pass = Pass {
+            add_force: true,
+            advance,
+            respond: true,
+        };
+        self.pass(pass, Some(outputs));
         Ok(())
     }
 
@@ -667,7 +847,12 @@ impl BridgeDynamics {
         // Locates the contacts and writes their rows; the modal force of `inputs` is
         // computed on the way ([`Self::modal_force`]) and recomputed by the next step.
         self.assemble_force(inputs);
-        self.evaluate(outputs);
+        let pass = Pass {
+            add_force: true,
+            advance: None,
+            respond: true,
+        };
+        self.pass(pass, Some(outputs));
         Ok(())
     }
 
@@ -683,6 +868,12 @@ impl BridgeDynamics {
         self.check_inputs(inputs)?;
         self.check_outputs(outputs)?;
         self.assemble_force(inputs);
+        let force_only = Pass {
+            add_force: true,
+            advance: None,
+            respond: false,
+        };
+        self.pass(force_only, None);
         let m = self.modes;
         let zero = vec![0.0; m];
         let force = &self.force[..m];
@@ -699,7 +890,12 @@ impl BridgeDynamics {
                 self.newmark.set_initial_conditions(t0, &q0, &zero, force)?;
             }
         }
-        self.evaluate(outputs);
+        let respond_only = Pass {
+            add_force: false,
+            advance: None,
+            respond: true,
+        };
+        self.pass(respond_only, Some(outputs));
         Ok(())
     }
 
@@ -738,30 +934,83 @@ impl pulp::WithSimd for AssembleForce<'_> {
     }
 }
 
-/// The nodal motion of the touched nodes as a [`pulp::WithSimd`] operation.
-struct NodeMotion<'a> {
-    this: &'a mut BridgeDynamics,
+/// The element index of a contact off the deck.
+const OFF_DECK: usize = usize::MAX;
+
+/// What [`BridgeDynamics::fixed_kernel`] does in a pass.
+struct Pass {
+    /// Add the fixed loads' modal force to `force`.
+    add_force: bool,
+    /// Advance the modes (a step).
+    advance: Option<StepCoefficients>,
+    /// Accumulate the response at the fixed points.
+    respond: bool,
 }
 
-impl pulp::WithSimd for NodeMotion<'_> {
+/// The pass after the contact force as a [`pulp::WithSimd`] operation (see
+/// [`AssembleForce`]).
+struct FixedAndRespond<'a> {
+    this: &'a mut BridgeDynamics,
+    pass: Pass,
+    outputs: Option<&'a mut BridgeOutputs>,
+}
+
+impl pulp::WithSimd for FixedAndRespond<'_> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) {
-        self.this.node_motion_kernel(simd)
+        self.this.pass_kernel(simd, &self.pass, self.outputs)
     }
 }
 
-/// The output evaluation as a [`pulp::WithSimd`] operation (see [`AssembleForce`]).
-struct Evaluate<'a> {
-    this: &'a BridgeDynamics,
-    outputs: &'a mut BridgeOutputs,
+/// Modes per block of the fixed-point pass: four rows of the mode-major table (≈ 10 kB for
+/// the prototype's 330 entries) stay in L1 between the force and the response.
+const FIXED_BLOCK: usize = 4;
+
+/// Where the fixed points sit in a row of the mode-major table: two groups, each padded to
+/// a multiple of [`LANES`] with zero entries: the deck load points (`[v, w, rx]` per point)
+/// and the mid-span monitor (`[v, w, rx]`), which respond with q and q̇; the tower points
+/// (`[ux, uy]` per point), the pile points (`uy`) and the monitor again, which respond
+/// with q̇ and q̈ (the monitor's displacement comes from the first group, its acceleration
+/// from the second).
+#[derive(Debug, Clone)]
+struct FixedLayout {
+    /// First entry of the monitor in the first group, and in the second.
+    midspan: usize,
+    midspan_rates: usize,
+    /// First entry of the tower points (and of the second group); the pile points follow.
+    tower_start: usize,
+    pile_start: usize,
+    /// Entries per row.
+    len: usize,
 }
 
-impl pulp::WithSimd for Evaluate<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) {
-        self.this.evaluate_kernel(simd, self.outputs)
+impl FixedLayout {
+    fn new(deck: usize, tower: usize, pile: usize) -> Self {
+        let pad = |n: usize| n.div_ceil(LANES) * LANES;
+        let midspan = 3 * deck;
+        let tower_start = pad(midspan + 3);
+        let pile_start = tower_start + 2 * tower;
+        let midspan_rates = pile_start + pile;
+        Self {
+            midspan,
+            midspan_rates,
+            tower_start,
+            pile_start,
+            len: pad(midspan_rates + 3),
+        }
+    }
+
+    fn deck(&self, point: usize, component: usize) -> usize {
+        3 * point + component
+    }
+
+    fn tower(&self, point: usize, component: usize) -> usize {
+        self.tower_start + 2 * point + component
+    }
+
+    fn pile(&self, point: usize) -> usize {
+        self.pile_start + point
     }
 }
 

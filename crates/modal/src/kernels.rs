@@ -2,7 +2,7 @@
 //! `pulp`'s portable SIMD types so that they run as AVX2 + FMA or scalar code, whichever the
 //! CPU has (the stepper dispatches once per call, see `dynamics.rs`). pulp's AVX-512 path
 //! (feature `x86-v4`) needs Rust 1.89, above the workspace's 1.85, so it is not enabled;
-//! the kernels handle its register width (the `K == 1` branches) for when it is.
+//! the kernels handle its register width (`K == 1`) for when it is.
 //!
 //! Everything in a kernel must inline into the dispatched function (`#[inline(always)]`, no
 //! multiply-adds inside closures): code left outside it would compute the fused
@@ -13,6 +13,16 @@
 //! dot product always keeps [`LANES`] logical partial sums (lane `l` sums the elements
 //! `8c + l`), held in `LANES / S::F64_LANES` registers of whatever width, and adds them up
 //! in one fixed order. So the instruction set changes the speed, never a result bit.
+//!
+//! Speed: the kernels run at about half the FMA peak of the development VM, limited by
+//! loads (from L2 for the tables) and by the multiply-add latency of the accumulator
+//! chains. So a dot-product kernel takes up to three rows per pass (x and y loaded once
+//! for all of them, and at least eight independent accumulator chains: one row with two
+//! vectors has only four on AVX2 and waits on the latency), `axpy5` takes two nodes per
+//! pass and keeps the force chunk in a register between them, and coefficients are
+//! broadcast in loops, not in `array::map` closures (which were not inlined: their
+//! broadcasts ran out of line). None of this changes a result bit: each row's partial sums
+//! and each mode's chain of multiply-adds are those of one row or one point at a time.
 
 use pulp::Simd;
 
@@ -20,8 +30,9 @@ use pulp::Simd;
 /// vector in the stepper (so there is never a scalar tail).
 pub(crate) const LANES: usize = 8;
 
-/// `out[r] = [rows[r] · x, rows[r] · y]`; every slice has the length of `x`, a multiple of
-/// [`LANES`].
+/// `out[r] = [rows[r] · x, rows[r] · y]` in one pass for `R` in 1..=3 (x and y are loaded
+/// once for all rows; `4R` AVX2 accumulators stay in the 16 registers); every row is at
+/// least `x.len()` long, `x.len()` a multiple of [`LANES`].
 #[inline(always)]
 pub(crate) fn dots<S: Simd, const R: usize>(
     simd: S,
@@ -29,91 +40,57 @@ pub(crate) fn dots<S: Simd, const R: usize>(
     x: &[f64],
     y: &[f64],
 ) -> [[f64; 2]; R] {
-    let mut out = [[0.0; 2]; R];
-    if R == 3 {
-        // Three rows in one pass: x and y are loaded once for six sums.
-        let [a, b, c] = dots3(simd, [rows[0], rows[1], rows[2]], x, y);
-        out[0] = a;
-        out[1] = b;
-        out[2] = c;
-        return out;
-    }
-    for r in 0..R {
-        out[r] = dot2(simd, rows[r], x, y);
-    }
-    out
-}
-
-/// [`dots`] for three rows in one pass.
-#[inline(always)]
-fn dots3<S: Simd>(simd: S, rows: [&[f64]; 3], x: &[f64], y: &[f64]) -> [[f64; 2]; 3] {
     let n = x.len();
-    debug_assert!(n % LANES == 0 && y.len() == n);
-    let [r0, r1, r2] = rows.map(|r| S::as_simd_f64s(&r[..n]).0);
+    debug_assert!(n % LANES == 0 && y.len() == n && (1..=3).contains(&R));
     let (xv, _) = S::as_simd_f64s(x);
     let (yv, _) = S::as_simd_f64s(&y[..n]);
-    match LANES / S::F64_LANES {
-        1 => dots3_in::<S, 1>(simd, [r0, r1, r2], xv, yv),
-        2 => dots3_in::<S, 2>(simd, [r0, r1, r2], xv, yv),
-        4 => dots3_in::<S, 4>(simd, [r0, r1, r2], xv, yv),
-        _ => dots3_in::<S, LANES>(simd, [r0, r1, r2], xv, yv),
+    let v = |r: usize| S::as_simd_f64s(&rows[r][..n]).0;
+    let mut out = [[0.0; 2]; R];
+    // The logical lanes sit in `LANES / S::F64_LANES` registers (resolved at compile time
+    // for each instruction set). One explicit kernel per row count: with the rows indexed
+    // by a loop variable the compiler kept the accumulators in memory.
+    macro_rules! by_width {
+        ($kernel:ident, $rows:expr) => {
+            match LANES / S::F64_LANES {
+                1 => $kernel::<S, 1>(simd, $rows, xv, yv),
+                2 => $kernel::<S, 2>(simd, $rows, xv, yv),
+                4 => $kernel::<S, 4>(simd, $rows, xv, yv),
+                _ => $kernel::<S, LANES>(simd, $rows, xv, yv),
+            }
+        };
     }
-}
-
-/// [`dots3`] with the logical lanes in `K` registers.
-#[inline(always)]
-fn dots3_in<S: Simd, const K: usize>(
-    simd: S,
-    rows: [&[S::f64s]; 3],
-    xv: &[S::f64s],
-    yv: &[S::f64s],
-) -> [[f64; 2]; 3] {
-    debug_assert_eq!(K * S::F64_LANES, LANES, "logical lanes");
-    let zero = simd.splat_f64s(0.0);
-    let mut ax = [[zero; K]; 3];
-    let mut ay = [[zero; K]; 3];
-    let [c0, c1, c2] = rows.map(chunks::<S, K>);
-    let row_chunks = c0.zip(c1).zip(c2);
-    for (((a, b), c), (xs, ys)) in row_chunks.zip(chunks::<S, K>(xv).zip(chunks::<S, K>(yv))) {
-        for k in 0..K {
-            ax[0][k] = simd.mul_add_f64s(a[k], xs[k], ax[0][k]);
-            ay[0][k] = simd.mul_add_f64s(a[k], ys[k], ay[0][k]);
-            ax[1][k] = simd.mul_add_f64s(b[k], xs[k], ax[1][k]);
-            ay[1][k] = simd.mul_add_f64s(b[k], ys[k], ay[1][k]);
-            ax[2][k] = simd.mul_add_f64s(c[k], xs[k], ax[2][k]);
-            ay[2][k] = simd.mul_add_f64s(c[k], ys[k], ay[2][k]);
+    match R {
+        1 => {
+            out[0] = by_width!(dots1_in, v(0));
         }
-    }
-    let mut out = [[0.0; 2]; 3];
-    for (o, (x, y)) in out.iter_mut().zip(ax.iter().zip(&ay)) {
-        *o = [reduce::<S>(x), reduce::<S>(y)];
+        2 => {
+            let [a, b] = by_width!(dots2_in, [v(0), v(1)]);
+            out[0] = a;
+            out[1] = b;
+        }
+        _ => {
+            let [a, b, c] = by_width!(dots3_in, [v(0), v(1), v(2)]);
+            out[0] = a;
+            out[1] = b;
+            out[2] = c;
+        }
     }
     out
 }
 
-/// `[row · x, row · y]`.
+/// `v` as consecutive arrays of `K` registers (a tail, never present with the padding, is
+/// dropped); the known chunk length lets the compiler drop the bounds checks.
 #[inline(always)]
-fn dot2<S: Simd>(simd: S, row: &[f64], x: &[f64], y: &[f64]) -> [f64; 2] {
-    let n = row.len();
-    debug_assert!(n % LANES == 0 && x.len() == n && y.len() == n);
-    let (rv, _) = S::as_simd_f64s(row);
-    let (xv, _) = S::as_simd_f64s(&x[..n]);
-    let (yv, _) = S::as_simd_f64s(&y[..n]);
-    // The logical lanes sit in `LANES / S::F64_LANES` registers (resolved at compile time
-    // for each instruction set).
-    match LANES / S::F64_LANES {
-        1 => dot2_in::<S, 1>(simd, rv, xv, yv),
-        2 => dot2_in::<S, 2>(simd, rv, xv, yv),
-        4 => dot2_in::<S, 4>(simd, rv, xv, yv),
-        _ => dot2_in::<S, LANES>(simd, rv, xv, yv),
-    }
+fn chunks<S: Simd, const K: usize>(v: &[S::f64s]) -> impl Iterator<Item = &[S::f64s; K]> {
+    v.chunks_exact(K)
+        .map(|c| c.try_into().expect("a chunk of K registers"))
 }
 
-/// [`dot2`] with the logical lanes in `K` registers.
+/// [`dots`] of one row with the logical lanes in `K` registers.
 #[inline(always)]
-fn dot2_in<S: Simd, const K: usize>(
+fn dots1_in<S: Simd, const K: usize>(
     simd: S,
-    rv: &[S::f64s],
+    row: &[S::f64s],
     xv: &[S::f64s],
     yv: &[S::f64s],
 ) -> [f64; 2] {
@@ -121,15 +98,7 @@ fn dot2_in<S: Simd, const K: usize>(
     let zero = simd.splat_f64s(0.0);
     let mut ax = [zero; K];
     let mut ay = [zero; K];
-    if K == 1 {
-        // One register holds every logical lane (AVX-512, `x86-v4`): a plain loop.
-        for ((r, xs), ys) in rv.iter().zip(xv).zip(yv) {
-            ax[0] = simd.mul_add_f64s(*r, *xs, ax[0]);
-            ay[0] = simd.mul_add_f64s(*r, *ys, ay[0]);
-        }
-        return [reduce::<S>(&ax), reduce::<S>(&ay)];
-    }
-    for ((r, xs), ys) in chunks::<S, K>(rv)
+    for ((r, xs), ys) in chunks::<S, K>(row)
         .zip(chunks::<S, K>(xv))
         .zip(chunks::<S, K>(yv))
     {
@@ -141,84 +110,81 @@ fn dot2_in<S: Simd, const K: usize>(
     [reduce::<S>(&ax), reduce::<S>(&ay)]
 }
 
-/// `out[r] = [rows[r] · x, rows[r] · y]` for the five vectors of a deck-node block (each
-/// `x.len()` long) in one pass, so that `x` and `y` are loaded once.
+/// [`dots`] of two rows with the logical lanes in `K` registers.
+#[inline(always)]
+fn dots2_in<S: Simd, const K: usize>(
+    simd: S,
+    rows: [&[S::f64s]; 2],
+    xv: &[S::f64s],
+    yv: &[S::f64s],
+) -> [[f64; 2]; 2] {
+    debug_assert_eq!(K * S::F64_LANES, LANES, "logical lanes");
+    let zero = simd.splat_f64s(0.0);
+    let mut ax = [[zero; K]; 2];
+    let mut ay = [[zero; K]; 2];
+    let [c0, c1] = rows;
+    let row_chunks = chunks::<S, K>(c0).zip(chunks::<S, K>(c1));
+    for ((a, b), (xs, ys)) in row_chunks.zip(chunks::<S, K>(xv).zip(chunks::<S, K>(yv))) {
+        for k in 0..K {
+            ax[0][k] = simd.mul_add_f64s(a[k], xs[k], ax[0][k]);
+            ay[0][k] = simd.mul_add_f64s(a[k], ys[k], ay[0][k]);
+            ax[1][k] = simd.mul_add_f64s(b[k], xs[k], ax[1][k]);
+            ay[1][k] = simd.mul_add_f64s(b[k], ys[k], ay[1][k]);
+        }
+    }
+    [
+        [reduce::<S>(&ax[0]), reduce::<S>(&ay[0])],
+        [reduce::<S>(&ax[1]), reduce::<S>(&ay[1])],
+    ]
+}
+
+/// [`dots`] of three rows with the logical lanes in `K` registers.
+#[inline(always)]
+fn dots3_in<S: Simd, const K: usize>(
+    simd: S,
+    rows: [&[S::f64s]; 3],
+    xv: &[S::f64s],
+    yv: &[S::f64s],
+) -> [[f64; 2]; 3] {
+    debug_assert_eq!(K * S::F64_LANES, LANES, "logical lanes");
+    let zero = simd.splat_f64s(0.0);
+    let mut ax = [[zero; K]; 3];
+    let mut ay = [[zero; K]; 3];
+    let [c0, c1, c2] = rows;
+    let row_chunks = chunks::<S, K>(c0)
+        .zip(chunks::<S, K>(c1))
+        .zip(chunks::<S, K>(c2));
+    for (((a, b), c), (xs, ys)) in row_chunks.zip(chunks::<S, K>(xv).zip(chunks::<S, K>(yv))) {
+        for k in 0..K {
+            ax[0][k] = simd.mul_add_f64s(a[k], xs[k], ax[0][k]);
+            ay[0][k] = simd.mul_add_f64s(a[k], ys[k], ay[0][k]);
+            ax[1][k] = simd.mul_add_f64s(b[k], xs[k], ax[1][k]);
+            ay[1][k] = simd.mul_add_f64s(b[k], ys[k], ay[1][k]);
+            ax[2][k] = simd.mul_add_f64s(c[k], xs[k], ax[2][k]);
+            ay[2][k] = simd.mul_add_f64s(c[k], ys[k], ay[2][k]);
+        }
+    }
+    [
+        [reduce::<S>(&ax[0]), reduce::<S>(&ay[0])],
+        [reduce::<S>(&ax[1]), reduce::<S>(&ay[1])],
+        [reduce::<S>(&ax[2]), reduce::<S>(&ay[2])],
+    ]
+}
+
+/// `out[r] = [block[r] · x, block[r] · y]` for the five vectors of a deck-node block (each
+/// `x.len()` long): rows 0–2 in one pass, rows 3–4 in a second.
 #[inline(always)]
 pub(crate) fn dots5<S: Simd>(simd: S, block: &[f64], x: &[f64], y: &[f64]) -> [[f64; 2]; 5] {
     let n = x.len();
     debug_assert!(n % LANES == 0 && y.len() == n && block.len() >= 5 * n);
-    let rows: [&[S::f64s]; 5] =
-        std::array::from_fn(|d| S::as_simd_f64s(&block[d * n..(d + 1) * n]).0);
-    let (xv, _) = S::as_simd_f64s(x);
-    let (yv, _) = S::as_simd_f64s(&y[..n]);
-    match LANES / S::F64_LANES {
-        // Ten accumulators fit the registers only when one register holds all the lanes
-        // (AVX-512, `x86-v4`); otherwise one row at a time.
-        1 => dots5_in::<S, 1>(simd, rows, xv, yv),
-        _ => {
-            // Explicit calls, no closure: everything here must inline into the dispatched
-            // function, or the fused multiply-adds would leave its instruction set.
-            let [a, b, c] = dots3(
-                simd,
-                [&block[..n], &block[n..2 * n], &block[2 * n..3 * n]],
-                x,
-                y,
-            );
-            let d = dot2(simd, &block[3 * n..4 * n], x, y);
-            let e = dot2(simd, &block[4 * n..5 * n], x, y);
-            [a, b, c, d, e]
-        }
-    }
-}
-
-/// [`dots5`] with the logical lanes in `K` registers.
-#[inline(always)]
-fn dots5_in<S: Simd, const K: usize>(
-    simd: S,
-    rows: [&[S::f64s]; 5],
-    xv: &[S::f64s],
-    yv: &[S::f64s],
-) -> [[f64; 2]; 5] {
-    debug_assert_eq!(K * S::F64_LANES, LANES, "logical lanes");
-    let zero = simd.splat_f64s(0.0);
-    let mut ax = [[zero; K]; 5];
-    let mut ay = [[zero; K]; 5];
-    if K == 1 {
-        // One register holds every logical lane (AVX-512, `x86-v4`): a plain loop.
-        let n = xv.len();
-        let rows = rows.map(|r| &r[..n]);
-        for (i, (xs, ys)) in xv.iter().zip(yv).enumerate() {
-            for d in 0..5 {
-                ax[d][0] = simd.mul_add_f64s(rows[d][i], *xs, ax[d][0]);
-                ay[d][0] = simd.mul_add_f64s(rows[d][i], *ys, ay[d][0]);
-            }
-        }
-        return std::array::from_fn(|d| [reduce::<S>(&ax[d]), reduce::<S>(&ay[d])]);
-    }
-    let [r0, r1, r2, r3, r4] = rows.map(chunks::<S, K>);
-    let row_chunks = r0
-        .zip(r1)
-        .zip(r2)
-        .zip(r3)
-        .zip(r4)
-        .map(|((((a, b), c), d), e)| [a, b, c, d, e]);
-    for (rs, (xs, ys)) in row_chunks.zip(chunks::<S, K>(xv).zip(chunks::<S, K>(yv))) {
-        for (d, r) in rs.iter().enumerate() {
-            for k in 0..K {
-                ax[d][k] = simd.mul_add_f64s(r[k], xs[k], ax[d][k]);
-                ay[d][k] = simd.mul_add_f64s(r[k], ys[k], ay[d][k]);
-            }
-        }
-    }
-    std::array::from_fn(|d| [reduce::<S>(&ax[d]), reduce::<S>(&ay[d])])
-}
-
-/// `v` as consecutive arrays of `K` registers (a tail, never present with the padding, is
-/// dropped); the known chunk length lets the compiler drop the bounds checks.
-#[inline(always)]
-fn chunks<S: Simd, const K: usize>(v: &[S::f64s]) -> impl Iterator<Item = &[S::f64s; K]> {
-    v.chunks_exact(K)
-        .map(|c| c.try_into().expect("a chunk of K registers"))
+    let [a, b, c] = dots(
+        simd,
+        [&block[..n], &block[n..2 * n], &block[2 * n..3 * n]],
+        x,
+        y,
+    );
+    let [d, e] = dots(simd, [&block[3 * n..4 * n], &block[4 * n..5 * n]], x, y);
+    [a, b, c, d, e]
 }
 
 /// Pairwise sum of the [`LANES`] logical lanes held in `regs`, in a fixed order.
@@ -229,68 +195,152 @@ fn reduce<S: Simd>(regs: &[S::f64s]) -> f64 {
     (h[0] + h[2]) + (h[1] + h[3])
 }
 
-/// `force += a · r`.
+/// The `D` vectors of each of the `N` points, each `n` long and consecutive from the
+/// point's `block`, as SIMD slices of exactly `nv` registers (the force's length, so that
+/// indexing them by the force's index needs no bounds check). Loops, not `array::map`:
+/// a closure would not inherit the dispatched function's instruction set.
 #[inline(always)]
-pub(crate) fn axpy1<S: Simd>(simd: S, a: f64, r: &[f64], force: &mut [f64]) {
-    let n = force.len();
-    let (fv, _) = S::as_mut_simd_f64s(force);
-    let (rv, _) = S::as_simd_f64s(&r[..n]);
-    let a = simd.splat_f64s(a);
-    for (f, r) in fv.iter_mut().zip(rv) {
-        *f = simd.mul_add_f64s(a, *r, *f);
+fn point_rows<S: Simd, const D: usize, const N: usize>(
+    blocks: [&[f64]; N],
+    n: usize,
+    nv: usize,
+) -> [[&[S::f64s]; D]; N] {
+    let mut out: [[&[S::f64s]; D]; N] = [[&[]; D]; N];
+    for (rows, block) in out.iter_mut().zip(blocks) {
+        for (d, row) in rows.iter_mut().enumerate() {
+            *row = &S::as_simd_f64s(&block[d * n..(d + 1) * n]).0[..nv];
+        }
     }
+    out
 }
 
-/// `force += a · r + b · s` (as `a·r + (b·s + force)`).
+/// The coefficients of each of the `N` points broadcast to registers (loops, see
+/// [`point_rows`]).
 #[inline(always)]
-pub(crate) fn axpy2<S: Simd>(simd: S, a: f64, r: &[f64], b: f64, s: &[f64], force: &mut [f64]) {
-    let n = force.len();
-    let (fv, _) = S::as_mut_simd_f64s(force);
-    let (rv, _) = S::as_simd_f64s(&r[..n]);
-    let (sv, _) = S::as_simd_f64s(&s[..n]);
-    let (a, b) = (simd.splat_f64s(a), simd.splat_f64s(b));
-    for ((f, r), s) in fv.iter_mut().zip(rv).zip(sv) {
-        *f = simd.mul_add_f64s(a, *r, simd.mul_add_f64s(b, *s, *f));
-    }
-}
-
-/// `force += a · r + b · s + c · t` (as `a·r + (b·s + (c·t + force))`) for
-/// `[a, b, c]` and `[r, s, t]`.
-#[inline(always)]
-pub(crate) fn axpy3<S: Simd>(
+fn splats<S: Simd, const D: usize, const N: usize>(
     simd: S,
-    coefficients: [f64; 3],
-    rows: [&[f64]; 3],
+    coefficients: [[f64; D]; N],
+) -> [[S::f64s; D]; N] {
+    let zero = simd.splat_f64s(0.0);
+    let mut out = [[zero; D]; N];
+    for (o, c) in out.iter_mut().zip(coefficients) {
+        for (o, c) in o.iter_mut().zip(c) {
+            *o = simd.splat_f64s(c);
+        }
+    }
+    out
+}
+
+/// `force += Σ_d loads[d] · block[d]` over the five vectors of a deck-node block, for each
+/// of the `N` nodes in turn, as `(l0·b0 + (l1·b1 + l2·b2)) + (l3·b3 + (l4·b4 + force))`.
+#[inline(always)]
+pub(crate) fn axpy5<S: Simd, const N: usize>(
+    simd: S,
+    loads: [&[f64; 5]; N],
+    blocks: [&[f64]; N],
     force: &mut [f64],
 ) {
     let n = force.len();
     let (fv, _) = S::as_mut_simd_f64s(force);
-    let [rv, sv, tv] = rows.map(|r| S::as_simd_f64s(&r[..n]).0);
-    let [a, b, c] = coefficients.map(|v| simd.splat_f64s(v));
-    for (((f, r), s), t) in fv.iter_mut().zip(rv).zip(sv).zip(tv) {
-        *f = simd.mul_add_f64s(
-            a,
-            *r,
-            simd.mul_add_f64s(b, *s, simd.mul_add_f64s(c, *t, *f)),
-        );
+    let nv = fv.len();
+    let b = point_rows::<S, 5, N>(blocks, n, nv);
+    let mut l5 = [[0.0; 5]; N];
+    for (o, l) in l5.iter_mut().zip(loads) {
+        *o = *l;
+    }
+    let l = splats(simd, l5);
+    for (i, f) in fv.iter_mut().enumerate() {
+        let mut acc = *f;
+        for p in 0..N {
+            let (l, b) = (&l[p], &b[p]);
+            let q = simd.mul_add_f64s(
+                l[0],
+                b[0][i],
+                simd.mul_add_f64s(l[1], b[1][i], simd.mul_f64s(l[2], b[2][i])),
+            );
+            let r = simd.mul_add_f64s(l[3], b[3][i], simd.mul_add_f64s(l[4], b[4][i], acc));
+            acc = simd.add_f64s(q, r);
+        }
+        *f = acc;
     }
 }
 
-/// `force += Σ_d loads[d] · block[d]` over the five vectors of a deck-node block, as
-/// `(l0·b0 + (l1·b1 + l2·b2)) + (l3·b3 + (l4·b4 + force))`.
+/// `out[r] = rows[r] · x` for four rows in one pass (eight AVX2 accumulators); every row is
+/// at least `x.len()` long, `x.len()` a multiple of [`LANES`].
 #[inline(always)]
-pub(crate) fn axpy5<S: Simd>(simd: S, loads: &[f64; 5], block: &[f64], force: &mut [f64]) {
-    let n = force.len();
-    let (fv, _) = S::as_mut_simd_f64s(force);
-    let b: [&[S::f64s]; 5] = std::array::from_fn(|d| S::as_simd_f64s(&block[d * n..(d + 1) * n]).0);
-    let l: [S::f64s; 5] = std::array::from_fn(|d| simd.splat_f64s(loads[d]));
-    for (i, f) in fv.iter_mut().enumerate() {
-        let p = simd.mul_add_f64s(
-            l[0],
-            b[0][i],
-            simd.mul_add_f64s(l[1], b[1][i], simd.mul_f64s(l[2], b[2][i])),
-        );
-        let r = simd.mul_add_f64s(l[3], b[3][i], simd.mul_add_f64s(l[4], b[4][i], *f));
-        *f = simd.add_f64s(p, r);
+pub(crate) fn dots4<S: Simd>(simd: S, rows: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+    let n = x.len();
+    debug_assert!(n % LANES == 0);
+    let (xv, _) = S::as_simd_f64s(x);
+    let v = |r: usize| S::as_simd_f64s(&rows[r][..n]).0;
+    let rows = [v(0), v(1), v(2), v(3)];
+    match LANES / S::F64_LANES {
+        1 => dots4_in::<S, 1>(simd, rows, xv),
+        2 => dots4_in::<S, 2>(simd, rows, xv),
+        4 => dots4_in::<S, 4>(simd, rows, xv),
+        _ => dots4_in::<S, LANES>(simd, rows, xv),
+    }
+}
+
+/// [`dots4`] with the logical lanes in `K` registers.
+#[inline(always)]
+fn dots4_in<S: Simd, const K: usize>(simd: S, rows: [&[S::f64s]; 4], xv: &[S::f64s]) -> [f64; 4] {
+    debug_assert_eq!(K * S::F64_LANES, LANES, "logical lanes");
+    let zero = simd.splat_f64s(0.0);
+    let mut acc = [[zero; K]; 4];
+    let [c0, c1, c2, c3] = rows;
+    let row_chunks = chunks::<S, K>(c0)
+        .zip(chunks::<S, K>(c1))
+        .zip(chunks::<S, K>(c2))
+        .zip(chunks::<S, K>(c3));
+    for ((((a, b), c), d), xs) in row_chunks.zip(chunks::<S, K>(xv)) {
+        for k in 0..K {
+            acc[0][k] = simd.mul_add_f64s(a[k], xs[k], acc[0][k]);
+            acc[1][k] = simd.mul_add_f64s(b[k], xs[k], acc[1][k]);
+            acc[2][k] = simd.mul_add_f64s(c[k], xs[k], acc[2][k]);
+            acc[3][k] = simd.mul_add_f64s(d[k], xs[k], acc[3][k]);
+        }
+    }
+    [
+        reduce::<S>(&acc[0]),
+        reduce::<S>(&acc[1]),
+        reduce::<S>(&acc[2]),
+        reduce::<S>(&acc[3]),
+    ]
+}
+
+/// `out1 += Σ_b rows[b] · u1[b]`, `out2 += Σ_b rows[b] · u2[b]` elementwise, the modes `b`
+/// in order (`t·u + out` each): the response of mode-major table rows, accumulated over
+/// a block of modes while the rows are in L1. Elementwise, so the same bits on every
+/// instruction set.
+#[inline(always)]
+pub(crate) fn axpy_modes<S: Simd, const B: usize>(
+    simd: S,
+    rows: [&[f64]; B],
+    u1: [f64; B],
+    u2: [f64; B],
+    out1: &mut [f64],
+    out2: &mut [f64],
+) {
+    let n = out1.len();
+    let (o1, _) = S::as_mut_simd_f64s(out1);
+    let (o2, _) = S::as_mut_simd_f64s(&mut out2[..n]);
+    let nv = o1.len();
+    let o2 = &mut o2[..nv];
+    let r = point_rows::<S, 1, B>(rows, n, nv);
+    let mut c = [[0.0; 2]; B];
+    for (c, (a, b)) in c.iter_mut().zip(u1.into_iter().zip(u2)) {
+        *c = [a, b];
+    }
+    let u = splats(simd, c);
+    for (i, (a1, a2)) in o1.iter_mut().zip(o2.iter_mut()).enumerate() {
+        let (mut s1, mut s2) = (*a1, *a2);
+        for b in 0..B {
+            let t = r[b][0][i];
+            s1 = simd.mul_add_f64s(t, u[b][0], s1);
+            s2 = simd.mul_add_f64s(t, u[b][1], s2);
+        }
+        *a1 = s1;
+        *a2 = s2;
     }
 }

@@ -43,6 +43,7 @@
 //! ```
 #![forbid(unsafe_code)]
 
+mod aligned;
 pub mod basis;
 pub mod deck;
 pub mod dynamics;

@@ -288,17 +288,16 @@ impl ModalNewmark {
                 &format!("must equal the number of modes, {}", self.mode_count()),
             ));
         }
-        self.prepare_step(h)?;
-        let NewmarkParams { beta, gamma } = self.params;
-        let (a1, a2) = (h * h * (0.5 - beta), h * (1.0 - gamma));
-        let (b1, b2) = (beta * h * h, gamma * h);
+        let k = self.begin_step(h)?;
+        // The arithmetic of `advance_mode`, over slices of one length so that the loop
+        // has no bounds checks and vectorises.
         let n = self.mode_count();
         let (q, v, a) = (
             &mut self.q[..n],
             &mut self.q_dot[..n],
             &mut self.q_ddot[..n],
         );
-        let (c, k, m_inv, f) = (
+        let (c, stiffness, m_inv, f) = (
             &self.damping[..n],
             &self.stiffness[..n],
             &self.inverse_effective_mass[..n],
@@ -306,15 +305,51 @@ impl ModalNewmark {
         );
         for i in 0..n {
             // Newmark (1959) predictors, equilibrium at t + h, correctors.
-            let q_pred = q[i] + h * v[i] + a1 * a[i];
-            let v_pred = v[i] + a2 * a[i];
-            let a_new = (f[i] - c[i] * v_pred - k[i] * q_pred) * m_inv[i];
-            q[i] = q_pred + b1 * a_new;
-            v[i] = v_pred + b2 * a_new;
+            let q_pred = q[i] + k.h * v[i] + k.a1 * a[i];
+            let v_pred = v[i] + k.a2 * a[i];
+            let a_new = (f[i] - c[i] * v_pred - stiffness[i] * q_pred) * m_inv[i];
+            q[i] = q_pred + k.b1 * a_new;
+            v[i] = v_pred + k.b2 * a_new;
             a[i] = a_new;
         }
-        self.time += h;
+        self.end_step(&k);
         Ok(())
+    }
+
+    /// The first part of a step split by mode (the bridge stepper advances each block of
+    /// modes as soon as its force is known): validates `h`, updates the factors, and gives
+    /// the coefficients for [`Self::advance_mode`]. Every mode must then be advanced once,
+    /// and [`Self::end_step`] called.
+    pub(crate) fn begin_step(&mut self, h: f64) -> Result<StepCoefficients, Error> {
+        self.prepare_step(h)?;
+        let NewmarkParams { beta, gamma } = self.params;
+        Ok(StepCoefficients {
+            h,
+            a1: h * h * (0.5 - beta),
+            a2: h * (1.0 - gamma),
+            b1: beta * h * h,
+            b2: gamma * h,
+        })
+    }
+
+    /// Advances mode `i` with its force `f` at `t + h` (the same arithmetic as the loop of
+    /// [`Self::step`]).
+    #[inline(always)]
+    pub(crate) fn advance_mode(&mut self, k: &StepCoefficients, i: usize, f: f64) {
+        let (q, v, a) = (self.q[i], self.q_dot[i], self.q_ddot[i]);
+        // Newmark (1959) predictors, equilibrium at t + h, correctors.
+        let q_pred = q + k.h * v + k.a1 * a;
+        let v_pred = v + k.a2 * a;
+        let a_new = (f - self.damping[i] * v_pred - self.stiffness[i] * q_pred)
+            * self.inverse_effective_mass[i];
+        self.q[i] = q_pred + k.b1 * a_new;
+        self.q_dot[i] = v_pred + k.b2 * a_new;
+        self.q_ddot[i] = a_new;
+    }
+
+    /// Ends a step split by mode ([`Self::begin_step`]).
+    pub(crate) fn end_step(&mut self, k: &StepCoefficients) {
+        self.time += k.h;
     }
 
     /// Length of the flat state: q, q̇, q̈ (n each) and the time.
@@ -355,6 +390,18 @@ impl ModalNewmark {
         self.time = input[3 * n];
         Ok(())
     }
+}
+
+/// The per-step coefficients of Newmark's predictors and correctors for one `h`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepCoefficients {
+    h: f64,
+    /// h² (½ − β), h (1 − γ): predictors.
+    a1: f64,
+    a2: f64,
+    /// β h², γ h: correctors.
+    b1: f64,
+    b2: f64,
 }
 
 fn check_vector(name: &str, v: &[f64], n: usize) -> Result<(), Error> {

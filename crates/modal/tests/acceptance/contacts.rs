@@ -415,3 +415,78 @@ fn element_search_with_a_hint_finds_the_same_element() {
         }
     }
 }
+
+#[test]
+fn axles_and_runs_on_one_element_map_like_contacts_taken_one_by_one() {
+    // The stepper shares the weights of consecutive contacts with the same x (the wheels
+    // of an axle) and sums a run of contacts on one element before adding it to the
+    // nodes. The same contacts in an order with no runs (every neighbour in the list far
+    // away) must give the same modal force to round-off and the same contact motion bit
+    // for bit (the motion depends on the state and the contact alone).
+    let layout = BridgeLayout::prototype();
+    let basis = synthetic_basis(&layout, 30, 120, 5);
+    let mut rng = Rng::new(9);
+    let contacts = 48;
+    let mut runs =
+        BridgeDynamics::new(&basis, &layout, &BridgeParams::default(), contacts).unwrap();
+    let n = runs.mode_count();
+    let mut state = vec![0.0; runs.state_len()];
+    for v in &mut state[..3 * n] {
+        *v = rng.range(-1.0, 1.0);
+    }
+    runs.read_state(&state).unwrap();
+    let mut singles = runs.clone();
+    // 12 vehicles of two axles (two wheels each, same x); axles 1.2 m apart, so both axles
+    // of a vehicle mostly lie on one element (9.8 m long); the last one off the deck.
+    let mut inputs = runs.inputs();
+    for k in 0..contacts {
+        let (vehicle, axle) = (k / 4, (k % 4) / 2);
+        inputs.contact_x[k] = if vehicle == 11 {
+            layout.deck_length + 5.0
+        } else {
+            40.0 + 97.0 * vehicle as f64 + 1.2 * axle as f64
+        };
+        inputs.contact_y[k] = if k % 2 == 0 { -7.9 } else { -6.1 };
+        inputs.contact_fy[k] = rng.range(-5e3, 5e3);
+        inputs.contact_fz[k] = rng.range(-1e5, 0.0);
+    }
+    // A permutation that separates every pair of neighbours: stride 7 through 48 contacts.
+    let order: Vec<usize> = (0..contacts).map(|i| (7 * i) % contacts).collect();
+    let mut shuffled = inputs.clone();
+    for (i, &k) in order.iter().enumerate() {
+        shuffled.contact_x[i] = inputs.contact_x[k];
+        shuffled.contact_y[i] = inputs.contact_y[k];
+        shuffled.contact_fy[i] = inputs.contact_fy[k];
+        shuffled.contact_fz[i] = inputs.contact_fz[k];
+    }
+    let (mut a, mut b) = (runs.outputs(), singles.outputs());
+    runs.current_outputs(&inputs, &mut a).unwrap();
+    singles.current_outputs(&shuffled, &mut b).unwrap();
+    let scale = runs
+        .modal_force()
+        .iter()
+        .fold(0.0_f64, |m, f| m.max(f.abs()));
+    for (m, (f, g)) in runs
+        .modal_force()
+        .iter()
+        .zip(singles.modal_force())
+        .enumerate()
+    {
+        assert!((f - g).abs() <= 1e-13 * scale, "mode {m}: {f} vs {g}");
+    }
+    for (i, &k) in order.iter().enumerate() {
+        assert_eq!(
+            a.contact_v[k].to_bits(),
+            b.contact_v[i].to_bits(),
+            "contact {k}"
+        );
+        assert_eq!(
+            a.contact_w[k].to_bits(),
+            b.contact_w[i].to_bits(),
+            "contact {k}"
+        );
+        assert_eq!(a.contact_vdot[k].to_bits(), b.contact_vdot[i].to_bits());
+        assert_eq!(a.contact_wdot[k].to_bits(), b.contact_wdot[i].to_bits());
+    }
+    assert!(a.contact_w[0] != 0.0 && a.contact_w[contacts - 1] == 0.0);
+}

@@ -252,3 +252,24 @@ fn scalar_and_simd_kernels_give_identical_bits() {
         assert_eq!(bits(&a), bits(&b), "step {i}");
     }
 }
+
+#[test]
+fn outputs_of_a_step_equal_the_current_outputs_after_it() {
+    // A step computes the response inside its fused pass (fixed points a block of modes at
+    // a time, right after each block's Newmark update); `current_outputs` computes it from
+    // the state alone. Same state, same inputs: the same bits.
+    let layout = BridgeLayout::prototype();
+    let basis = synthetic_basis(&layout, 37, 90, 4);
+    let mut b = BridgeDynamics::new(&basis, &layout, &BridgeParams::default(), 10).unwrap();
+    let mut rng = Rng::new(8);
+    let (mut stepped, mut current) = (b.outputs(), b.outputs());
+    for i in 1..=5 {
+        let inputs = loaded_inputs(&b, &mut rng, i as f64 * 0.01);
+        b.step(0.01, &inputs, &mut stepped).unwrap();
+        let force: Vec<u64> = b.modal_force().iter().map(|f| f.to_bits()).collect();
+        b.current_outputs(&inputs, &mut current).unwrap();
+        assert_eq!(bits(&stepped), bits(&current), "step {i}");
+        let again: Vec<u64> = b.modal_force().iter().map(|f| f.to_bits()).collect();
+        assert_eq!(force, again, "step {i}: modal force");
+    }
+}
