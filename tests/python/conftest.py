@@ -1,9 +1,11 @@
 """Shared fixtures for the fmpy-driven tests: where the packed FMUs are, and an FMU2Slave
 whose log messages are captured per instance."""
 
+import json
 import os
 import pathlib
 import shutil
+import subprocess
 import tempfile
 from ctypes import byref
 
@@ -99,3 +101,27 @@ def logged_slave():
     yield make
     for s in made:
         s.close()
+
+
+@pytest.fixture(scope="session")
+def vbww_binary():
+    """The `vbww` binary: $VBWW_BIN, or built once here (cargo honours CARGO_TARGET_DIR)."""
+    given = os.environ.get("VBWW_BIN")
+    if given:
+        return pathlib.Path(given)
+    try:
+        build = subprocess.run(
+            ["cargo", "build", "--release", "-q", "-p", "vbww", "--message-format=json"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    except FileNotFoundError:
+        pytest.skip("cargo is not available and VBWW_BIN is not set")
+    for line in build.stdout.splitlines():
+        message = json.loads(line)
+        if message.get("reason") == "compiler-artifact" and message.get("executable"):
+            if message["target"]["name"] == "vbww":
+                return pathlib.Path(message["executable"])
+    pytest.fail("cargo build did not report the vbww executable")

@@ -89,30 +89,6 @@ def relative_differences(rust, fmpy_result, names):
     return out
 
 
-@pytest.fixture(scope="session")
-def vbww_binary():
-    """The `vbww` binary: $VBWW_BIN, or built once here (cargo honours CARGO_TARGET_DIR)."""
-    given = os.environ.get("VBWW_BIN")
-    if given:
-        return pathlib.Path(given)
-    try:
-        build = subprocess.run(
-            ["cargo", "build", "--release", "-q", "-p", "vbww", "--message-format=json"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-    except FileNotFoundError:
-        pytest.skip("cargo is not available and VBWW_BIN is not set")
-    for line in build.stdout.splitlines():
-        message = json.loads(line)
-        if message.get("reason") == "compiler-artifact" and message.get("executable"):
-            if message["target"]["name"] == "vbww":
-                return pathlib.Path(message["executable"])
-    pytest.fail("cargo build did not report the vbww executable")
-
-
 def rust_run(binary, tmp, label, rtol, atol, max_iterations):
     for unit in ("environment", "fleet", "bridge"):
         fmu_path(unit)

@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+mod figures;
+mod paper;
 mod scenario;
+mod simulate;
 mod sweep;
 
 #[derive(Parser)]
@@ -21,6 +24,31 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run one co-simulation FMU on its own through the Rust import layer, with prescribed
+    /// inputs from a CSV (`time` column sampled at the step from 0, then one column per input
+    /// variable; the row at t + h is set before the step from t, INTERFACE.md), and write
+    /// every output (or those asked for) to a CSV, values that read back bit for bit.
+    Simulate {
+        fmu: PathBuf,
+        /// Stop time (s), a whole number of steps.
+        #[arg(long)]
+        stop: f64,
+        /// Communication step (s).
+        #[arg(long, default_value_t = 0.01)]
+        step: f64,
+        /// Input CSV.
+        #[arg(long)]
+        input: Option<PathBuf>,
+        /// Parameter `name=value`, before initialisation (repeatable).
+        #[arg(long = "set")]
+        parameters: Vec<String>,
+        /// Output variable to record (repeatable; default: every Real output).
+        #[arg(long = "output")]
+        outputs: Vec<String>,
+        /// Output CSV.
+        #[arg(long, default_value = "simulation.csv")]
+        out: PathBuf,
+    },
     /// Modal analysis of a bridge FE model (default: the prototype): frequencies, damping
     /// and each mode described (dominant direction, symmetric or antisymmetric).
     Modes {
@@ -60,7 +88,7 @@ enum Command {
         quiet: bool,
     },
     /// Run a parametric study (sweep file: a base scenario and axes of values; see
-    /// examples/sweeps/README.md): the cases of the cartesian product in parallel, each in
+    /// examples/paper/README.md): the cases of the cartesian product in parallel, each in
     /// OUT/cases/<id>/, then OUT/sweep.csv (a row per case and assessed vehicle),
     /// OUT/critical.csv (critical wind speeds) and OUT/operations.md (the operations table).
     Sweep {
@@ -82,6 +110,40 @@ enum Command {
         /// Print the cases (and the simulated time they add up to) and exit.
         #[arg(long)]
         dry_run: bool,
+    },
+    /// Draw the paper-style figures of an output folder as SVG and PNG: for a sweep output
+    /// (sweep.csv) the OVTV (ovtv.*) and RSC/SSC (safety.*) against the wind speed; for a
+    /// run output (results.csv, summary.json) Fig. 9 (fig09.*: PSD of a_vs before and after
+    /// weighting) and Fig. 10 (fig10.*: its time history).
+    Plot {
+        dir: PathBuf,
+        /// Folder for the figures (default: DIR itself).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Reproduce the paper: the case study and every figure sweep of examples/paper/, all
+    /// figures, and OUT/report.md setting our numbers beside the paper's reported ones
+    /// (examples/paper/paper-reported.toml).
+    Paper {
+        /// Output folder.
+        #[arg(long, default_value = "out/paper")]
+        out: PathBuf,
+        /// Cases run at once (default: the available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// A much smaller version (2 s per case, two wind speeds, no bisection) to test the
+        /// pipeline; its numbers are not comparable with the paper's.
+        #[arg(long)]
+        quick: bool,
+        /// Use the .fmu files in this folder (as `vbww sweep --fmus`).
+        #[arg(long)]
+        fmus: Option<PathBuf>,
+        /// Folder of paper-reported.toml and the sweep files (default: examples/paper).
+        #[arg(long)]
+        paper_dir: Option<PathBuf>,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Assess one vehicle of a recorded run (ours or any tool's, with INTERFACE.md's column
     /// names): ISO 2631-1 ride comfort (OVTV and level) and roll/sideslip safety (RSC, SSC),
@@ -129,6 +191,26 @@ fn main() {
 
 fn run() -> Result<()> {
     match Cli::parse().command {
+        Command::Simulate {
+            fmu,
+            stop,
+            step,
+            input,
+            parameters,
+            outputs,
+            out,
+        } => {
+            let steps = simulate::simulate(&simulate::SimulateRequest {
+                fmu,
+                stop,
+                step,
+                input,
+                parameters,
+                outputs,
+                out: out.clone(),
+            })?;
+            println!("{steps} steps; outputs: {}", out.display());
+        }
         Command::Pack {
             units,
             out,
@@ -210,6 +292,28 @@ fn run() -> Result<()> {
             } else {
                 sweep::run_sweep(&sweep, &out, fmus.as_deref(), jobs, quiet)?
             }
+        }
+        Command::Plot { dir, out } => {
+            for path in figures::plot_dir(&dir, out.as_deref())? {
+                println!("wrote {}", path.display());
+            }
+        }
+        Command::Paper {
+            out,
+            jobs,
+            quick,
+            fmus,
+            paper_dir,
+            quiet,
+        } => {
+            paper::run_paper(&paper::PaperOptions {
+                out,
+                jobs,
+                quick,
+                fmus,
+                paper_dir,
+                quiet,
+            })?;
         }
         Command::Assess {
             results,
@@ -415,7 +519,15 @@ fn run_scenario(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let out = out.canonicalize()?;
     let sources = scenario_fmus(&s, &out, fmus)?;
-    let run = simulate_case(&s, &out, &sources, &[], &path.display().to_string(), quiet)?;
+    let run = simulate_case(
+        &s,
+        &out,
+        &sources,
+        &[],
+        &path.display().to_string(),
+        quiet,
+        SspArchive::Write,
+    )?;
     println!(
         "{}: {} s simulated in {:.1} s wall; {} steps, {:.2} iterations per step on average (max {})",
         if s.name.is_empty() { "scenario" } else { &s.name },
@@ -449,6 +561,16 @@ pub(crate) struct CaseRun {
     pub guids: Vec<(String, String)>,
 }
 
+/// Whether a run also writes `system.ssp`, the SSP archive with the three FMUs inside.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum SspArchive {
+    Write,
+    /// Sweep cases: the archive is ~14 MB of FMUs deflated again per case, which costs
+    /// about half a second and, over a study of hundreds of cases, gigabytes; the case's
+    /// SystemStructure.ssd and run.toml still describe it.
+    Skip,
+}
+
 /// Opens the units `sources`, applies the scenario, and runs it into `out` (an existing,
 /// absolute folder). Records the assessed vehicle of the scenario and the `extra` ones.
 pub(crate) fn simulate_case(
@@ -458,6 +580,7 @@ pub(crate) fn simulate_case(
     extra: &[usize],
     label: &str,
     quiet: bool,
+    archive: SspArchive,
 ) -> Result<CaseRun> {
     use vbww_cosim::Slave;
     for (_, p) in sources {
@@ -489,8 +612,10 @@ pub(crate) fn simulate_case(
         }
     }
     vbww_cosim::write_ssd(&system, &out.join("SystemStructure.ssd"))?;
-    // The same system as a self-contained SSP archive (FMUs inside), for other SSP tools.
-    vbww_cosim::write_ssp(&system, &out.join("system.ssp"))?;
+    if archive == SspArchive::Write {
+        // The same system as a self-contained SSP archive (FMUs inside), for other SSP tools.
+        vbww_cosim::write_ssp(&system, &out.join("system.ssp"))?;
+    }
     std::fs::write(out.join("run.toml"), settings.to_toml_string())?;
     let guids: Vec<(String, String)> = slaves
         .iter()

@@ -501,14 +501,22 @@ fn fleet_key(s: &Scenario) -> (String, usize) {
     (s.fleet.vehicle.clone(), s.fleet.count)
 }
 
-/// Finds or packs the units for every distinct (vehicle type, count) of the cases, once
-/// each, before the parallel phase.
+/// Units found or packed per (vehicle type, count). One sweep fills its own; `vbww paper`
+/// shares one across its sweeps so that each fleet is packed once.
+#[derive(Debug, Default)]
+pub struct UnitCache {
+    units: HashMap<(String, usize), Sources>,
+}
+
+/// Finds or packs the units for every distinct (vehicle type, count) of the cases that
+/// `cache` does not hold yet, once each, before the parallel phase.
 fn provision(
     cases: &[Case],
     out: &Path,
     given: Option<&Path>,
+    cache: &mut UnitCache,
 ) -> Result<HashMap<(String, usize), Sources>> {
-    let mut map = HashMap::new();
+    let map = &mut cache.units;
     for case in cases {
         let key = fleet_key(&case.scenario);
         if map.contains_key(&key) {
@@ -527,7 +535,14 @@ fn provision(
         };
         map.insert(key, sources);
     }
-    Ok(map)
+    Ok(cases
+        .iter()
+        .map(|c| fleet_key(&c.scenario))
+        .map(|k| {
+            let sources = map[&k].clone();
+            (k, sources)
+        })
+        .collect())
 }
 
 /// Packs the fleet and environment for the scenario's vehicle type and count from the
@@ -595,6 +610,7 @@ fn run_case(case: &Case, out: &Path, sources: &Sources) -> CaseResult {
                 &case.assess,
                 &format!("case {}", case.id),
                 true,
+                crate::SspArchive::Skip,
             )?;
             if !run.summary.completed {
                 bail!(
@@ -864,7 +880,7 @@ pub fn print_cases(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Runs the sweep.
+/// Runs the sweep file at `path`; an error when any case failed (after writing everything).
 pub fn run_sweep(
     path: &Path,
     out: &Path,
@@ -872,11 +888,56 @@ pub fn run_sweep(
     jobs: Option<usize>,
     quiet: bool,
 ) -> Result<()> {
-    let started = Instant::now();
     let sweep = Sweep::load(path)?;
-    let cases = sweep
-        .cases()
-        .with_context(|| format!("in {}", path.display()))?;
+    let run = run_loaded_sweep(
+        &sweep,
+        &path.display().to_string(),
+        out,
+        fmus,
+        jobs,
+        quiet,
+        &mut UnitCache::default(),
+    )?;
+    if run.failed > 0 {
+        bail!(
+            "{} case(s) failed: see the status column of {}",
+            run.failed,
+            out.join("sweep.csv").display()
+        );
+    }
+    Ok(())
+}
+
+/// What a sweep took: its cases and its wall time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepRun {
+    pub grid_cases: usize,
+    pub refine_cases: usize,
+    pub failed: usize,
+    pub wall_seconds: f64,
+}
+
+impl SweepRun {
+    pub fn cases(&self) -> usize {
+        self.grid_cases + self.refine_cases
+    }
+}
+
+/// Runs a parsed sweep (`source` names it in errors) and writes its outputs into `out`;
+/// units missing from `units` are packed into `out/fmus/` and added to it. Failed cases
+/// are counted, not raised: the caller decides.
+pub fn run_loaded_sweep(
+    sweep: &Sweep,
+    source: &str,
+    out: &Path,
+    fmus: Option<&Path>,
+    jobs: Option<usize>,
+    quiet: bool,
+    units: &mut UnitCache,
+) -> Result<SweepRun> {
+    let started = Instant::now();
+    let sweep = sweep.clone();
+    let cases = sweep.cases().with_context(|| format!("in {source}"))?;
     let jobs = match jobs {
         Some(0) => bail!("--jobs 0: at least one"),
         Some(j) => j,
@@ -891,7 +952,7 @@ pub fn run_sweep(
         ),
         None => None,
     };
-    let sources = provision(&cases, &out, fmus.as_deref())?;
+    let sources = provision(&cases, &out, fmus.as_deref(), units)?;
     let label = if sweep.name.is_empty() {
         "sweep".to_string()
     } else {
@@ -1093,20 +1154,19 @@ pub fn run_sweep(
         critical_csv.display(),
         operations.display()
     );
-    if failed > 0 {
-        for r in results.iter().filter(|r| r.outcome.is_err()) {
-            eprintln!(
-                "case {} failed: {}",
-                r.case.id,
-                r.outcome.as_ref().expect_err("failed")
-            );
-        }
-        bail!(
-            "{failed} case(s) failed: see the status column of {}",
-            sweep_csv.display()
+    for r in results.iter().filter(|r| r.outcome.is_err()) {
+        eprintln!(
+            "case {} failed: {}",
+            r.case.id,
+            r.outcome.as_ref().expect_err("failed")
         );
     }
-    Ok(())
+    Ok(SweepRun {
+        grid_cases: cases.len(),
+        refine_cases: results.len() - cases.len(),
+        failed,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    })
 }
 
 fn write_atomically(path: &Path, text: &str) -> Result<()> {
@@ -1418,11 +1478,14 @@ speed = 15.0
 
     #[test]
     fn the_example_sweeps_parse() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/sweeps");
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper");
         let mut n = 0;
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
-            if path.extension().is_some_and(|e| e == "toml") {
+            // paper-reported.toml beside them holds the paper's numbers, not a sweep.
+            let is_sweep = path.extension().is_some_and(|e| e == "toml")
+                && path.file_name().is_some_and(|n| n != "paper-reported.toml");
+            if is_sweep {
                 let sweep = Sweep::load(&path).unwrap();
                 assert!(!sweep.cases().unwrap().is_empty(), "{}", path.display());
                 n += 1;
