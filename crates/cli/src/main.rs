@@ -5,6 +5,15 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+/// `println!` that hands the write error back instead of panicking: `vbww modes | head`
+/// closes the pipe early, and that must end the command quietly, not with a panic trace.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
 mod figures;
 mod paper;
 mod scenario;
@@ -184,6 +193,15 @@ enum Command {
 
 fn main() {
     if let Err(e) = run() {
+        let closed_pipe = e.chain().any(|cause| {
+            cause
+                .downcast_ref::<std::io::Error>()
+                .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        });
+        if closed_pipe {
+            // The reader went away (`| head`): nothing more to say to anyone.
+            std::process::exit(0);
+        }
         eprintln!("vbww: error: {e:#}");
         std::process::exit(1);
     }
@@ -209,7 +227,7 @@ fn run() -> Result<()> {
                 outputs,
                 out: out.clone(),
             })?;
-            println!("{steps} steps; outputs: {}", out.display());
+            outln!("{steps} steps; outputs: {}", out.display())?;
         }
         Command::Pack {
             units,
@@ -243,7 +261,7 @@ fn run() -> Result<()> {
             for spec in &specs {
                 let path =
                     vbww_pack::pack_our_unit(&root, spec, &lib_dir, resources.as_deref(), &out)?;
-                println!("packed {}", path.display());
+                outln!("packed {}", path.display())?;
             }
         }
         Command::Run {
@@ -269,14 +287,14 @@ fn run() -> Result<()> {
             let result =
                 vbww_bridge::modal_analysis(&fe, &assembly, &vbww_bridge::ModalSettings::default())
                     .with_context(|| format!("modal analysis of {label}"))?;
-            println!(
+            outln!(
                 "{label}: {} reduced DOFs, {} modes below 3 Hz in {:.2} s; Rayleigh alpha = {:.4e} 1/s, beta = {:.4e} s",
                 assembly.dof_count(),
                 result.eigenvalues.len(),
                 started.elapsed().as_secs_f64(),
                 result.rayleigh_alpha,
                 result.rayleigh_beta
-            );
+            )?;
             print!("{}", vbww_bridge::mode_table(&result.descriptions));
         }
         Command::Sweep {
@@ -295,7 +313,7 @@ fn run() -> Result<()> {
         }
         Command::Plot { dir, out } => {
             for path in figures::plot_dir(&dir, out.as_deref())? {
-                println!("wrote {}", path.display());
+                outln!("wrote {}", path.display())?;
             }
         }
         Command::Paper {
@@ -356,9 +374,9 @@ fn run() -> Result<()> {
             let a = vbww_assess::assess_vehicle(&record, vehicle, &settings)
                 .with_context(|| format!("assessing vehicle {vehicle} of {}", results.display()))?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&a)?);
+                outln!("{}", serde_json::to_string_pretty(&a)?)?;
             } else {
-                print_assessment(&a);
+                print_assessment(&a)?;
             }
         }
         Command::PackForeign {
@@ -370,14 +388,14 @@ fn run() -> Result<()> {
             let xml = std::fs::read_to_string(&model_description)
                 .with_context(|| format!("reading {}", model_description.display()))?;
             vbww_pack::pack_parts(&out, &xml, &library, resources.as_deref())?;
-            println!("packed {}", out.display());
+            outln!("packed {}", out.display())?;
         }
     }
     Ok(())
 }
 
-fn print_assessment(a: &vbww_assess::Assessment) {
-    println!(
+fn print_assessment(a: &vbww_assess::Assessment) -> std::io::Result<()> {
+    outln!(
         "vehicle {} on the bridge from t = {:.2} s to {:.2} s ({} samples{})",
         a.vehicle,
         a.window_start,
@@ -388,38 +406,45 @@ fn print_assessment(a: &vbww_assess::Assessment) {
         } else {
             "; the record does not show it both entering and leaving"
         }
-    );
-    println!(
+    )?;
+    outln!(
         "  {:<20} {:>10} {:>10} {:>8}",
-        "channel", "rms", "weighted", "factor"
-    );
+        "channel",
+        "rms",
+        "weighted",
+        "factor"
+    )?;
     for c in &a.channels {
-        println!(
+        outln!(
             "  {:<20} {:>10.4} {:>10.4} {:>8.2}",
-            c.name, c.rms_original, c.rms_weighted, c.factor
-        );
+            c.name,
+            c.rms_original,
+            c.rms_weighted,
+            c.factor
+        )?;
     }
-    println!(
+    outln!(
         "  ride comfort: OVTV = {:.4} m/s2 -> {}",
         a.ovtv,
         a.comfort_level.join(" / ")
-    );
+    )?;
     let verdict = |ok: bool| if ok { "safe" } else { "ACCIDENT RISK" };
-    println!(
+    outln!(
         "  roll safety:     RSC = {:.3} ({}; threshold 1.2; max |LTR| = {:.3})",
         a.rsc,
         verdict(a.rsc >= 1.2),
         a.max_ltr
-    );
-    println!(
+    )?;
+    outln!(
         "  sideslip safety: SSC = {:.3} ({}; threshold 1.0; max friction utilisation = {:.3})",
         a.ssc,
         verdict(a.ssc >= 1.0),
         a.max_friction_utilisation
-    );
+    )?;
     if a.lifted_samples > 0 {
-        println!("  a wheel lifted off in {} samples", a.lifted_samples);
+        outln!("  a wheel lifted off in {} samples", a.lifted_samples)?;
     }
+    Ok(())
 }
 
 /// The units of the three-unit system, in the master's step order.
@@ -528,7 +553,7 @@ fn run_scenario(
         quiet,
         SspArchive::Write,
     )?;
-    println!(
+    outln!(
         "{}: {} s simulated in {:.1} s wall; {} steps, {:.2} iterations per step on average (max {})",
         if s.name.is_empty() { "scenario" } else { &s.name },
         run.duration,
@@ -536,15 +561,15 @@ fn run_scenario(
         run.summary.iterations.steps,
         run.summary.iterations.mean_iterations_per_step,
         run.summary.iterations.max_iterations_per_step
-    );
+    )?;
     let assessments = assess_case(&run, &[s.run.assess_vehicle])?;
-    print_assessment(&assessments[0]);
+    print_assessment(&assessments[0])?;
     write_case_summary(&s, &run, &assessments)?;
-    println!(
+    outln!(
         "results: {}\nsummary: {}",
         run.results.display(),
         run.summary_path.display()
-    );
+    )?;
     Ok(())
 }
 

@@ -1007,10 +1007,12 @@ fn run_case_study(
     }
     let assessments = crate::assess_case(&run, &[s.run.assess_vehicle])?;
     crate::write_case_summary(&s, &run, &assessments)?;
-    println!(
+    outln!(
         "case study: {} s simulated in {:.1} s wall; OVTV = {:.4} m/s2 (paper 0.165)",
-        run.duration, run.wall, assessments[0].ovtv
-    );
+        run.duration,
+        run.wall,
+        assessments[0].ovtv
+    )?;
     Ok((run.wall, run.duration))
 }
 
@@ -1181,13 +1183,13 @@ pub fn run_paper(o: &PaperOptions) -> Result<PathBuf> {
         .iter()
         .filter_map(|f| f.run.map(|r| r.cases()))
         .sum();
-    println!(
+    outln!(
         "paper: case study and {} figures ({cases} sweep cases) in {:.1} s wall on {jobs} job{}\nreport: {}",
         input.figures.len(),
         input.wall_seconds,
         if jobs == 1 { "" } else { "s" },
         report.display()
-    );
+    )?;
     Ok(report)
 }
 

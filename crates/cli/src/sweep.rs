@@ -866,17 +866,17 @@ pub fn print_cases(path: &Path) -> Result<()> {
             .filter(|a| sweep.axes.iter().any(|(x, _)| x == *a))
             .map(|a| format!("{} = {}", a.name(), a.get(s)))
             .collect();
-        println!(
+        outln!(
             "{} {} (assess {:?}; {duration} s)",
             case.id,
             values.join(", "),
             case.assess
-        );
+        )?;
     }
-    println!(
+    outln!(
         "{} cases, {total} s simulated in all (before any bisection runs)",
         cases.len()
-    );
+    )?;
     Ok(())
 }
 
@@ -1137,23 +1137,23 @@ pub fn run_loaded_sweep(
     write_atomically(&operations, &table)?;
 
     let failed = failed.load(Ordering::SeqCst);
-    println!(
+    outln!(
         "{label}: {} cases ({} on the grid, {} for refinement) in {:.1} s wall on {jobs} thread{}; {failed} failed",
         results.len(),
         cases.len(),
         results.len() - cases.len(),
         started.elapsed().as_secs_f64(),
         if jobs == 1 { "" } else { "s" }
-    );
-    println!();
+    )?;
+    outln!()?;
     print!("{table}");
-    println!();
-    println!(
+    outln!()?;
+    outln!(
         "sweep: {}\ncritical: {}\noperations: {}",
         sweep_csv.display(),
         critical_csv.display(),
         operations.display()
-    );
+    )?;
     for r in results.iter().filter(|r| r.outcome.is_err()) {
         eprintln!(
             "case {} failed: {}",

@@ -303,3 +303,22 @@ fn aitken_and_iqn_ils_reach_the_same_solution_in_fewer_iterations() {
         );
     }
 }
+
+/// `vbww modes | head`: the reader closes the pipe early. Here it is closed before the command
+/// prints anything (the modal analysis takes half a second first), so every write meets
+/// EPIPE; the command must end quietly (no panic trace, as `println!` would give), with success.
+#[test]
+fn a_closed_output_pipe_ends_the_command_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vbww"))
+        .arg("modes")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let done = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&done.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(done.status.success(), "{:?}: {err}", done.status);
+}

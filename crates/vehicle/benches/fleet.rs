@@ -1,9 +1,45 @@
 //! One communication step (h = 0.01 s) of a 120-vehicle fleet on the deck.
 //! Run: `cargo bench -p vbww-vehicle --bench fleet`.
+//!
+//! Every case prints the wall-clock median (bench-util) and a cpu-time line: on this shared
+//! machine the wall-clock median includes the time other processes held the core, the cpu time
+//! of the benchmark thread does not (the modal bench's `cpu time` line; here from
+//! `/proc/thread-self/schedstat`, nanoseconds, over a run of about one second).
 
-use vbww_bench_util::{report, time_per_call};
+use std::time::Duration;
+
+use vbww_bench_util::{human, report, time_per_call};
 use vbww_layout::BridgeLayout;
 use vbww_vehicle::{Fleet, FleetSpec};
+
+/// On-cpu time of this thread (ns): first field of `/proc/thread-self/schedstat` (Linux,
+/// needs schedstats; `None` elsewhere).
+fn thread_cpu_ns() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    stat.split_whitespace().next()?.parse().ok()
+}
+
+/// Mean cpu time per call (ns) over enough calls for about one second of running: the
+/// kernel updates the counter at scheduler ticks (a few ms), so short samples would read 0 or
+/// one tick; over ~1 s the tick granularity is below 1 %. `wall` (the wall-clock median)
+/// sizes the run.
+fn cpu_per_call<F: FnMut()>(wall: Duration, mut f: F) -> Option<f64> {
+    let calls = (1.0 / wall.as_secs_f64().max(1e-9)).ceil() as u64;
+    let start = thread_cpu_ns()?;
+    for _ in 0..calls {
+        f();
+    }
+    Some((thread_cpu_ns()? - start) as f64 / calls as f64)
+}
+
+fn report_cpu(name: &str, cpu: Option<f64>) {
+    if let Some(ns) = cpu {
+        println!(
+            "bench {name}: cpu time {} per call (mean over ~1 s, this thread)",
+            human(Duration::from_nanos(ns as u64))
+        );
+    }
+}
 
 fn fleet_of(types: &[&str]) -> Fleet {
     let layout = BridgeLayout::prototype();
@@ -45,12 +81,14 @@ fn bench(name: &str, mut fleet: Fleet) {
     let substeps: usize = (0..fleet.vehicle_count())
         .map(|i| fleet.substeps(i, 0.01))
         .sum();
-    let timing = time_per_call(31, 20, || {
+    let mut step = || {
         n += 1;
         fleet
             .step(0.01, &frames[n % frames.len()], &mut outputs)
             .expect("step");
-    });
+    };
+    let timing = time_per_call(31, 20, &mut step);
+    let cpu = cpu_per_call(timing.median, &mut step);
     report(
         &format!(
             "{name} ({} vehicles, {substeps} vehicle sub-steps per step)",
@@ -58,6 +96,8 @@ fn bench(name: &str, mut fleet: Fleet) {
         ),
         &timing,
     );
+    report_cpu(name, cpu);
+    std::hint::black_box(&outputs);
 }
 
 fn single_model() {
@@ -68,12 +108,17 @@ fn single_model() {
     let mut out = VehicleResponse::default();
     let mut ex = StepExcitation::default();
     let mut n = 0u64;
-    let timing = time_per_call(31, 2000, || {
+    let mut step = || {
         n += 1;
         ex.ground[0].z = 1e-3 * ((n % 7) as f64);
         model.step(0.01, &ex, &mut out).expect("step");
-    });
-    report("one 13-DOF model step (no fleet)", &timing);
+    };
+    let timing = time_per_call(31, 2000, &mut step);
+    let cpu = cpu_per_call(timing.median, &mut step);
+    let name = "one 13-DOF model step (no fleet)";
+    report(name, &timing);
+    report_cpu(name, cpu);
+    std::hint::black_box(&out);
 }
 
 fn main() {
@@ -86,4 +131,5 @@ fn main() {
         "fleet step h=0.01 60 trucks + 60 sedans",
         fleet_of(&["light_truck", "sedan_car"]),
     );
+    bench("fleet step h=0.01 120 sedans", fleet_of(&["sedan_car"]));
 }

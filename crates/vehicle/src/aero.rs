@@ -34,6 +34,8 @@ pub struct BodyLoads {
 #[derive(Debug, Clone)]
 pub struct AeroCoefficients {
     yaw_rad: Vec<f64>,
+    /// `(n - 1) / (last - first)` of `yaw_rad`: first guess of the interval in [`Self::at`].
+    inverse_mean_spacing: f64,
     /// Per grid point: `[side, lift, drag, pitch, yaw, roll]`.
     values: Vec<[f64; 6]>,
 }
@@ -51,7 +53,7 @@ pub mod coefficient {
 impl AeroCoefficients {
     /// From a validated [`AeroSpec`].
     pub fn new(spec: &AeroSpec) -> Self {
-        let yaw_rad = spec.yaw_angle_deg.iter().map(|d| d.to_radians()).collect();
+        let yaw_rad: Vec<f64> = spec.yaw_angle_deg.iter().map(|d| d.to_radians()).collect();
         let values = (0..spec.yaw_angle_deg.len())
             .map(|i| {
                 [
@@ -64,7 +66,15 @@ impl AeroCoefficients {
                 ]
             })
             .collect();
-        AeroCoefficients { yaw_rad, values }
+        let inverse_mean_spacing = match (yaw_rad.first(), yaw_rad.last()) {
+            (Some(&a), Some(&b)) if b > a => (yaw_rad.len() - 1) as f64 / (b - a),
+            _ => 0.0,
+        };
+        AeroCoefficients {
+            yaw_rad,
+            inverse_mean_spacing,
+            values,
+        }
     }
 
     /// `[C_S, C_L, C_D, C_P, C_Y, C_R]` at yaw angle `psi` (rad, clamped to the grid).
@@ -77,8 +87,15 @@ impl AeroCoefficients {
         if psi >= g[last] {
             return self.values[last];
         }
-        // First index with g[i] > psi; the interval is [i-1, i].
-        let i = g.partition_point(|&v| v <= psi);
+        // First index with g[i] > psi; the interval is [i-1, i]. The shipped tables are
+        // uniform (5 degree steps): guess the index from the mean spacing and keep it if it
+        // brackets psi (the same interval a search finds), else search.
+        let guess = ((psi - g[0]) * self.inverse_mean_spacing) as usize + 1;
+        let i = if guess <= last && g[guess - 1] <= psi && psi < g[guess] {
+            guess
+        } else {
+            g.partition_point(|&v| v <= psi)
+        };
         let t = (psi - g[i - 1]) / (g[i] - g[i - 1]);
         let (a, b) = (&self.values[i - 1], &self.values[i]);
         let mut out = [0.0; 6];

@@ -545,28 +545,22 @@ impl Fleet {
             return Err(invalid("fleet step", "h", h, "must be finite and positive"));
         }
         self.check_sizes(inputs, outputs)?;
-        for (k, c) in inputs.contacts.iter().enumerate() {
-            for (name, value) in [("v", c.v), ("w", c.w), ("vdot", c.vdot), ("wdot", c.wdot)] {
-                if !value.is_finite() {
-                    return Err(invalid(
-                        "fleet step",
-                        &format!("contact[{}].{name}", k + 1),
-                        value,
-                        "must be finite",
-                    ));
-                }
-            }
-        }
-        for (i, v) in inputs.vehicles.iter().enumerate() {
-            for (name, value) in [("windU", v.wind_u), ("windW", v.wind_w)] {
-                if !value.is_finite() {
-                    return Err(invalid(
-                        "fleet step",
-                        &format!("vehicle[{}].{name}", i + 1),
-                        value,
-                        "must be finite",
-                    ));
-                }
+        // One pass that vectorises: if every input is finite, so is their sum unless it
+        // overflows (a NaN or infinity propagates). Only then are the inputs searched for the
+        // value to name (and a finite overflowing set passes, as with a per-value check).
+        let sum: f64 = inputs
+            .contacts
+            .iter()
+            .map(|c| (c.v + c.w) + (c.vdot + c.wdot))
+            .sum::<f64>()
+            + inputs
+                .vehicles
+                .iter()
+                .map(|v| v.wind_u + v.wind_w)
+                .sum::<f64>();
+        if !sum.is_finite() {
+            if let Some(e) = Self::first_bad_input(inputs) {
+                return Err(e);
             }
         }
         for i in 0..self.vehicles.len() {
@@ -620,6 +614,13 @@ impl Fleet {
         } else {
             Default::default()
         };
+        // What the driver reads at the start of each sub-step; `v.response` holds the state at
+        // the start of the communication step, the model's driver state after each sub-step.
+        let [mut body_y, mut body_y_rate, mut yaw_rate] = [
+            v.response.body_displacement[body::LATERAL],
+            v.response.body_velocity[body::LATERAL],
+            v.response.body_velocity[body::YAW],
+        ];
         for j in 1..=substeps {
             let tau_start = (j - 1) as f64 / substeps as f64;
             let tau = j as f64 / substeps as f64;
@@ -633,8 +634,8 @@ impl Fleet {
             }
             deck_y /= WHEELS as f64;
             deck_y_rate /= WHEELS as f64;
-            let deviation = v.response.body_displacement[body::LATERAL] - deck_y;
-            let deviation_rate = v.response.body_velocity[body::LATERAL] - deck_y_rate;
+            let deviation = body_y - deck_y;
+            let deviation_rate = body_y_rate - deck_y_rate;
             let delta = driver.steering_angle(deviation, deviation_rate);
             let mut shift_rate = 0.0;
             let mut front_force = 0.0;
@@ -646,9 +647,7 @@ impl Fleet {
                 }
                 SteeringMode::CorneringForce => {
                     if driver.enabled && speed > 0.0 {
-                        let slip = (deviation_rate
-                            + v.front_axle_x * v.response.body_velocity[body::YAW])
-                            / speed;
+                        let slip = (deviation_rate + v.front_axle_x * yaw_rate) / speed;
                         front_force = driver.cornering_stiffness * (delta - slip);
                     }
                 }
@@ -671,11 +670,48 @@ impl Fleet {
                     ex.wheel_lateral_force[w] = front_force;
                 }
             }
-            v.model.step(hs, &v.excitation, &mut v.response)?;
+            if j < substeps {
+                // The full response (forces, eq. (19) accelerations) is an output at the end
+                // of the communication step only.
+                v.model.advance(hs, &v.excitation)?;
+                [body_y, body_y_rate, yaw_rate] = v.model.driver_state();
+            } else {
+                v.model.step(hs, &v.excitation, &mut v.response)?;
+            }
         }
         v.previous_contacts = *end;
         v.previous_wind = *end_wind;
         Ok(())
+    }
+
+    /// The error naming the first non-finite input, if any (the slow path of the check in
+    /// [`Fleet::step`]).
+    fn first_bad_input(inputs: &FleetInputs) -> Option<Error> {
+        for (k, c) in inputs.contacts.iter().enumerate() {
+            for (name, value) in [("v", c.v), ("w", c.w), ("vdot", c.vdot), ("wdot", c.wdot)] {
+                if !value.is_finite() {
+                    return Some(invalid(
+                        "fleet step",
+                        &format!("contact[{}].{name}", k + 1),
+                        value,
+                        "must be finite",
+                    ));
+                }
+            }
+        }
+        for (i, v) in inputs.vehicles.iter().enumerate() {
+            for (name, value) in [("windU", v.wind_u), ("windW", v.wind_w)] {
+                if !value.is_finite() {
+                    return Some(invalid(
+                        "fleet step",
+                        &format!("vehicle[{}].{name}", i + 1),
+                        value,
+                        "must be finite",
+                    ));
+                }
+            }
+        }
+        None
     }
 
     fn check_sizes(&self, inputs: &FleetInputs, outputs: &FleetOutputs) -> Result<(), Error> {

@@ -129,7 +129,17 @@ pub trait VehicleModel: Send + std::fmt::Debug {
         h: f64,
         excitation: &StepExcitation,
         out: &mut VehicleResponse,
-    ) -> Result<(), Error>;
+    ) -> Result<(), Error> {
+        self.advance(h, excitation)?;
+        self.response(excitation, out);
+        Ok(())
+    }
+    /// [`VehicleModel::step`] without writing the response: the fleet's sub-steps before the
+    /// last one of a communication step need only [`VehicleModel::driver_state`].
+    fn advance(&mut self, h: f64, excitation: &StepExcitation) -> Result<(), Error>;
+    /// What the driver model reads (PHYSICS.md 12.4), local frame, equal to the response's
+    /// values: `[body lateral displacement, body lateral velocity, body yaw rate]`.
+    fn driver_state(&self) -> [f64; 3];
     /// The response of the current state (no stepping) for the given ground.
     fn response(&self, excitation: &StepExcitation, out: &mut VehicleResponse);
     /// Lift-off events per wheel (contact -> air transitions) since construction.
@@ -326,6 +336,11 @@ impl<const D: usize> NewmarkCore<D> {
     /// the external force `extra` at the end of the step. Lift-off: a wheel whose lower
     /// vertical spring would pull the deck (tension) loses both lower springs for the step;
     /// the contact pattern is iterated until consistent (active set).
+    ///
+    /// The right-hand side `f + M (a0 u + a2 v + a) + C (a1 u + v)` is split into the part
+    /// without the ground springs, computed once per step, and the ground springs' terms
+    /// (diagonal, on the spring DOFs), added per active-set pass: a pass costs one product
+    /// with the cached effective inverse.
     pub fn step(
         &mut self,
         h: f64,
@@ -344,20 +359,25 @@ impl<const D: usize> NewmarkCore<D> {
         let a0 = 4.0 / (h * h);
         let a2 = 4.0 / h;
         let a1 = 2.0 / h;
+        let damp_arg = self.u * a1 + self.v;
+        let inertia = self.u * a0 + self.v * a2 + self.a;
+        let mut base = self.gravity + extra + self.mass.component_mul(&inertia);
+        base.gemv(1.0, &self.damping_free, &damp_arg, 1.0);
         let (mut u1, mut v1, mut acc1) = (self.u, self.v, self.a);
         for _ in 0..MAX_ACTIVE_SET_ITERATIONS {
             let mask = mask_of(&contact);
             self.effective_inverse(mask, h)?;
-            // rhs = f + M (a0 u + a2 v + a) + C (a1 u + v)
-            let mut rhs = self.gravity + extra;
-            self.add_ground_forces(&contact, ground, &mut rhs);
-            let inertia = self.u * a0 + self.v * a2 + self.a;
-            rhs += self.mass.component_mul(&inertia);
-            let damp_arg = self.u * a1 + self.v;
-            rhs.gemv(1.0, &self.damping_free, &damp_arg, 1.0);
+            // Ground springs in contact: k g + c (g' + a1 u + v) on their DOF (eq. 17).
+            let mut rhs = base;
             for s in &self.springs {
                 if contact[s.wheel] {
-                    rhs[s.dof] += s.damping * damp_arg[s.dof];
+                    let g = &ground[s.wheel];
+                    let (x, xd) = if s.vertical {
+                        (g.z, g.z_rate)
+                    } else {
+                        (g.y, g.y_rate)
+                    };
+                    rhs[s.dof] += s.stiffness * x + s.damping * (xd + damp_arg[s.dof]);
                 }
             }
             u1.gemv(1.0, &self.cache[mask], &rhs, 0.0);

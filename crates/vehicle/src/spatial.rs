@@ -181,17 +181,13 @@ impl VehicleModel for SpatialVehicle {
         let extra = self.extra;
         self.core.set_static(&excitation.ground, &extra);
     }
-    fn step(
-        &mut self,
-        h: f64,
-        excitation: &StepExcitation,
-        out: &mut VehicleResponse,
-    ) -> Result<(), Error> {
+    fn advance(&mut self, h: f64, excitation: &StepExcitation) -> Result<(), Error> {
         self.load_vector(&excitation.body_loads, &excitation.wheel_lateral_force);
         let extra = self.extra;
-        self.core.step(h, &excitation.ground, &extra)?;
-        self.response(excitation, out);
-        Ok(())
+        self.core.step(h, &excitation.ground, &extra)
+    }
+    fn driver_state(&self) -> [f64; 3] {
+        [self.core.u[YV], self.core.v[YV], self.core.v[YAW]]
     }
     fn response(&self, excitation: &StepExcitation, out: &mut VehicleResponse) {
         let core = &self.core;

@@ -135,19 +135,17 @@ impl VehicleModel for VerticalFullCar {
         let (y, _) = Self::mean_ground_lateral(&excitation.ground);
         self.lateral = [y, 0.0, 0.0];
     }
-    fn step(
-        &mut self,
-        h: f64,
-        excitation: &StepExcitation,
-        out: &mut VehicleResponse,
-    ) -> Result<(), Error> {
+    fn advance(&mut self, h: f64, excitation: &StepExcitation) -> Result<(), Error> {
         self.load_vector(excitation);
         let extra = self.extra;
         self.core.step(h, &excitation.ground, &extra)?;
         let (y, yd) = Self::mean_ground_lateral(&excitation.ground);
         self.lateral = [y, yd, (yd - self.lateral[1]) / h];
-        self.response(excitation, out);
         Ok(())
+    }
+    fn driver_state(&self) -> [f64; 3] {
+        // The lateral path is rigid and there is no yaw DOF (module docs).
+        [self.lateral[0], self.lateral[1], 0.0]
     }
     fn response(&self, excitation: &StepExcitation, out: &mut VehicleResponse) {
         let core = &self.core;
