@@ -1,8 +1,8 @@
 //! The inner loops of a step: short loops over the (zero-padded) mode vectors, written with
-//! `pulp`'s portable SIMD types so that they run as AVX2 + FMA or scalar code, whichever the
-//! CPU has (the stepper dispatches once per call, see `dynamics.rs`). pulp's AVX-512 path
-//! (feature `x86-v4`) needs Rust 1.89, above the workspace's 1.85, so it is not enabled;
-//! the kernels handle its register width (`K == 1`) for when it is.
+//! `pulp`'s portable SIMD types so that they run as AVX-512, AVX2 + FMA or scalar code, whichever the
+//! CPU has (the stepper dispatches once per call, see `dynamics.rs`); pulp's AVX-512 path
+//! (feature `x86-v4`, Rust 1.89) is enabled too, and the kernels handle its register width
+//! (`K == 1`: the 8 logical lanes in one register).
 //!
 //! Everything in a kernel must inline into the dispatched function (`#[inline(always)]`, no
 //! multiply-adds inside closures): code left outside it would compute the fused
