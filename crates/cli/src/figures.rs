@@ -318,15 +318,7 @@ pub fn run_figures(run_dir: &Path, out: &Path, label: &str) -> Result<Vec<Figure
         .or_else(|| summary["scenario"]["run"]["assess_vehicle"].as_u64())
         .context("summary.json names no assessed vehicle")? as usize;
     let results = run_dir.join("results.csv");
-    let file =
-        std::fs::File::open(&results).with_context(|| format!("opening {}", results.display()))?;
-    let options = vbww_assess::record::ReadOptions {
-        only_vehicle: Some(vehicle),
-        ..Default::default()
-    };
-    let record =
-        vbww_assess::record::Record::from_csv_with(std::io::BufReader::new(file), &options)
-            .with_context(|| format!("reading {}", results.display()))?;
+    let record = crate::read_vehicle_record(&results, vehicle)?;
     let settings = vbww_assess::Settings::default();
     let signals = record
         .vehicle(vehicle, settings.deck_length)

@@ -37,27 +37,7 @@ enum Command {
     /// inputs from a CSV (`time` column sampled at the step from 0, then one column per input
     /// variable; the row at t + h is set before the step from t, INTERFACE.md), and write
     /// every output (or those asked for) to a CSV, values that read back bit for bit.
-    Simulate {
-        fmu: PathBuf,
-        /// Stop time (s), a whole number of steps.
-        #[arg(long)]
-        stop: f64,
-        /// Communication step (s).
-        #[arg(long, default_value_t = 0.01)]
-        step: f64,
-        /// Input CSV.
-        #[arg(long)]
-        input: Option<PathBuf>,
-        /// Parameter `name=value`, before initialisation (repeatable).
-        #[arg(long = "set")]
-        parameters: Vec<String>,
-        /// Output variable to record (repeatable; default: every Real output).
-        #[arg(long = "output")]
-        outputs: Vec<String>,
-        /// Output CSV.
-        #[arg(long, default_value = "simulation.csv")]
-        out: PathBuf,
-    },
+    Simulate(simulate::SimulateRequest),
     /// Modal analysis of a bridge FE model (default: the prototype): frequencies, damping
     /// and each mode described (dominant direction, symmetric or antisymmetric).
     Modes {
@@ -209,25 +189,9 @@ fn main() {
 
 fn run() -> Result<()> {
     match Cli::parse().command {
-        Command::Simulate {
-            fmu,
-            stop,
-            step,
-            input,
-            parameters,
-            outputs,
-            out,
-        } => {
-            let steps = simulate::simulate(&simulate::SimulateRequest {
-                fmu,
-                stop,
-                step,
-                input,
-                parameters,
-                outputs,
-                out: out.clone(),
-            })?;
-            outln!("{steps} steps; outputs: {}", out.display())?;
+        Command::Simulate(request) => {
+            let steps = simulate::simulate(&request)?;
+            outln!("{steps} steps; outputs: {}", request.out.display())?;
         }
         Command::Pack {
             units,
@@ -362,15 +326,7 @@ fn run() -> Result<()> {
                 }
                 settings.deck_length = l;
             }
-            let file = std::fs::File::open(&results)
-                .with_context(|| format!("opening {}", results.display()))?;
-            let options = vbww_assess::record::ReadOptions {
-                only_vehicle: Some(vehicle),
-                ..Default::default()
-            };
-            let record =
-                vbww_assess::record::Record::from_csv_with(std::io::BufReader::new(file), &options)
-                    .with_context(|| format!("reading {}", results.display()))?;
+            let record = read_vehicle_record(&results, vehicle)?;
             let a = vbww_assess::assess_vehicle(&record, vehicle, &settings)
                 .with_context(|| format!("assessing vehicle {vehicle} of {}", results.display()))?;
             if json {
@@ -392,6 +348,21 @@ fn run() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The columns of one vehicle (and the time) from a results CSV, for assessing or plotting it.
+fn read_vehicle_record(
+    results: &std::path::Path,
+    vehicle: usize,
+) -> Result<vbww_assess::record::Record> {
+    let file =
+        std::fs::File::open(results).with_context(|| format!("opening {}", results.display()))?;
+    let options = vbww_assess::record::ReadOptions {
+        only_vehicle: Some(vehicle),
+        ..Default::default()
+    };
+    vbww_assess::record::Record::from_csv_with(std::io::BufReader::new(file), &options)
+        .with_context(|| format!("reading {}", results.display()))
 }
 
 fn print_assessment(a: &vbww_assess::Assessment) -> std::io::Result<()> {

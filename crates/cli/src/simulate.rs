@@ -14,16 +14,28 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use vbww_cosim::{Causality, FmiSlave, Slave, VarId};
 
-/// What `vbww simulate` was asked to do.
+/// What `vbww simulate` was asked to do (its command-line arguments).
+#[derive(clap::Args)]
 pub struct SimulateRequest {
+    /// The .fmu to run.
     pub fmu: PathBuf,
+    /// Stop time (s), a whole number of steps.
+    #[arg(long)]
     pub stop: f64,
+    /// Communication step (s).
+    #[arg(long, default_value_t = 0.01)]
     pub step: f64,
+    /// Input CSV.
+    #[arg(long)]
     pub input: Option<PathBuf>,
-    /// `name=value` parameter settings, applied before initialisation.
+    /// Parameter `name=value`, set before initialisation (repeatable).
+    #[arg(long = "set")]
     pub parameters: Vec<String>,
-    /// Output variables to record; empty: every output.
+    /// Output variable to record (repeatable; default: every Real output).
+    #[arg(long = "output")]
     pub outputs: Vec<String>,
+    /// Output CSV.
+    #[arg(long, default_value = "simulation.csv")]
     pub out: PathBuf,
 }
 

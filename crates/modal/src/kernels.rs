@@ -41,7 +41,7 @@ pub(crate) fn dots<S: Simd, const R: usize>(
     y: &[f64],
 ) -> [[f64; 2]; R] {
     let n = x.len();
-    debug_assert!(n % LANES == 0 && y.len() == n && (1..=3).contains(&R));
+    debug_assert!(n.is_multiple_of(LANES) && y.len() == n && (1..=3).contains(&R));
     let (xv, _) = S::as_simd_f64s(x);
     let (yv, _) = S::as_simd_f64s(&y[..n]);
     let v = |r: usize| S::as_simd_f64s(&rows[r][..n]).0;
@@ -176,7 +176,7 @@ fn dots3_in<S: Simd, const K: usize>(
 #[inline(always)]
 pub(crate) fn dots5<S: Simd>(simd: S, block: &[f64], x: &[f64], y: &[f64]) -> [[f64; 2]; 5] {
     let n = x.len();
-    debug_assert!(n % LANES == 0 && y.len() == n && block.len() >= 5 * n);
+    debug_assert!(n.is_multiple_of(LANES) && y.len() == n && block.len() >= 5 * n);
     let [a, b, c] = dots(
         simd,
         [&block[..n], &block[n..2 * n], &block[2 * n..3 * n]],
@@ -270,7 +270,7 @@ pub(crate) fn axpy5<S: Simd, const N: usize>(
 #[inline(always)]
 pub(crate) fn dots4<S: Simd>(simd: S, rows: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     let n = x.len();
-    debug_assert!(n % LANES == 0);
+    debug_assert!(n.is_multiple_of(LANES));
     let (xv, _) = S::as_simd_f64s(x);
     let v = |r: usize| S::as_simd_f64s(&rows[r][..n]).0;
     let rows = [v(0), v(1), v(2), v(3)];
