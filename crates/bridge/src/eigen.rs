@@ -165,7 +165,10 @@ pub fn lowest_eigenpairs(
         let b_j = dot(&w, &mw).max(0.0).sqrt();
         let steps = j + 1;
         let done_space = steps >= max_steps;
-        if steps % check_every == 0 || done_space || steps == wanted_min(wanted).min(max_steps) {
+        if steps.is_multiple_of(check_every)
+            || done_space
+            || steps == wanted_min(wanted).min(max_steps)
+        {
             let t = DMatrix::from_fn(steps, steps, |r, c| {
                 if r == c {
                     alpha[r]

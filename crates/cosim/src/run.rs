@@ -109,7 +109,7 @@ pub fn run_with_observer(
             let report = master.step()?;
             taken += 1;
             observer(&report);
-            if taken % every == 0 || master.finished() {
+            if taken.is_multiple_of(every) || master.finished() {
                 extra = [report.iterations as f64, report.residual];
                 recorder.write_row(report.time, master.read_recorded()?, &extra[..extra_len])?;
             }

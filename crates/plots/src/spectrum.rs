@@ -73,7 +73,7 @@ pub fn welch_psd(signal: &[f64], time_step: f64, segment: usize) -> Spectrum {
         .enumerate()
         .map(|(k, s)| {
             // Every bin but DC and (for even n) Nyquist stands for its negative twin too.
-            let one_sided = if k == 0 || (n % 2 == 0 && k == n / 2) {
+            let one_sided = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                 1.0
             } else {
                 2.0

@@ -58,7 +58,7 @@ impl Config {
             Some(t) => toml::from_str(&t).unit_err("resources/bridge.toml")?,
             None => PackConfig::default(),
         };
-        if pack.contacts % 4 != 0 {
+        if !pack.contacts.is_multiple_of(4) {
             return Err(UnitError::new(format!(
                 "resources/bridge.toml: contacts = {} must be 4 per vehicle",
                 pack.contacts
