@@ -8,6 +8,7 @@ pub mod aero;
 pub mod driver;
 pub mod error;
 pub mod fleet;
+mod kernels;
 pub mod model;
 pub mod road;
 pub mod spatial;

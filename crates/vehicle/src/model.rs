@@ -4,6 +4,7 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 
 use crate::aero::BodyLoads;
 use crate::error::{invalid, Error};
+use crate::kernels::{gemv, regs, regs_mut, AlignedVec, Padded, LANES, MAX_PADDED};
 
 /// Gravity (m/s^2).
 pub const GRAVITY: f64 = 9.81;
@@ -164,30 +165,47 @@ pub(crate) struct GroundSpring {
 
 const MASKS: usize = 1 << WHEELS;
 const MAX_ACTIVE_SET_ITERATIONS: usize = 6;
+/// Ground springs per model at most (a vertical and a lateral one per wheel).
+const MAX_SPRINGS: usize = 2 * WHEELS;
 
 /// Linear model `M u'' + C u' + K u = f` (M diagonal) with lower springs that can lose contact,
 /// integrated by implicit Newmark-beta, average acceleration (beta = 1/4, gamma = 1/2).
 /// The effective matrix `K + 2/h C + 4/h^2 M` is inverted once per step size and per
 /// contact pattern (16 patterns), lazily, into preallocated storage.
+///
+/// The step's arithmetic runs in [`crate::kernels`] on zero-padded copies (columns of
+/// [`Self::P`] rows, 64-byte aligned) of the mass, gravity, damping and cached inverses,
+/// dispatched to the widest instruction set of the CPU; fused multiply-adds in a fixed
+/// order, so the same bits on every machine.
 #[derive(Debug, Clone)]
 pub(crate) struct NewmarkCore<const D: usize> {
-    pub mass: SVector<f64, D>,
+    mass: SVector<f64, D>,
     /// Without the ground springs.
-    pub stiffness_free: SMatrix<f64, D, D>,
-    pub damping_free: SMatrix<f64, D, D>,
-    pub springs: Vec<GroundSpring>,
+    stiffness_free: SMatrix<f64, D, D>,
+    damping_free: SMatrix<f64, D, D>,
+    springs: Vec<GroundSpring>,
     /// Index into `springs` of each wheel's vertical and lateral lower spring.
     vertical_spring: [Option<usize>; WHEELS],
     lateral_spring: [Option<usize>; WHEELS],
-    pub gravity: SVector<f64, D>,
-    pub u: SVector<f64, D>,
-    pub v: SVector<f64, D>,
-    pub a: SVector<f64, D>,
+    gravity: SVector<f64, D>,
+    /// The widest instruction set of this CPU for the step kernels (the results do not
+    /// depend on it).
+    pub simd: pulp::Arch,
+    mass_padded: Padded,
+    gravity_padded: Padded,
+    /// `damping_free`, column-major, columns of [`Self::P`] rows.
+    damping_padded: AlignedVec,
+    /// Displacement, velocity, acceleration: the first `D` entries (the rest stay zero).
+    pub u: Padded,
+    pub v: Padded,
+    pub a: Padded,
     pub in_contact: [bool; WHEELS],
     pub liftoff_events: [u64; WHEELS],
     cached_h: f64,
     cache_valid: [bool; MASKS],
-    cache: Box<[SMatrix<f64, D, D>; MASKS]>,
+    /// The effective inverse of each contact pattern, column-major, columns of [`Self::P`]
+    /// rows: pattern `m` at `m * D * P`.
+    cache: AlignedVec,
 }
 
 fn mask_of(contact: &[bool; WHEELS]) -> usize {
@@ -197,7 +215,30 @@ fn mask_of(contact: &[bool; WHEELS]) -> usize {
         .fold(0, |m, (i, &c)| if c { m | (1 << i) } else { m })
 }
 
+/// One [`NewmarkCore::step`] as a [`pulp::WithSimd`] operation: inlined into a function
+/// compiled for the detected instruction set.
+struct StepOp<'a, const D: usize> {
+    core: &'a mut NewmarkCore<D>,
+    h: f64,
+    ground: &'a [WheelGround; WHEELS],
+    extra: &'a Padded,
+}
+
+impl<const D: usize> pulp::WithSimd for StepOp<'_, D> {
+    type Output = Result<(), Error>;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> Result<(), Error> {
+        self.core.step_kernel(simd, self.h, self.ground, self.extra)
+    }
+}
+
 impl<const D: usize> NewmarkCore<D> {
+    /// Padded length of a DOF vector (a multiple of [`LANES`]).
+    const P: usize = {
+        assert!(D <= MAX_PADDED, "at most MAX_PADDED DOFs");
+        D.div_ceil(LANES) * LANES
+    };
+
     pub fn new(
         mass: SVector<f64, D>,
         stiffness_free: SMatrix<f64, D, D>,
@@ -210,8 +251,17 @@ impl<const D: usize> NewmarkCore<D> {
                 .iter()
                 .position(|s| s.wheel == w && s.vertical == vertical)
         };
+        assert!(
+            springs.len() <= MAX_SPRINGS,
+            "at most MAX_SPRINGS ground springs"
+        );
         let vertical_spring = std::array::from_fn(|w| find(w, true));
         let lateral_spring = std::array::from_fn(|w| find(w, false));
+        let p = Self::P;
+        let mut damping_padded = AlignedVec::zeros(D * p);
+        for j in 0..D {
+            damping_padded[j * p..j * p + D].copy_from_slice(damping_free.column(j).as_slice());
+        }
         NewmarkCore {
             mass,
             stiffness_free,
@@ -220,14 +270,18 @@ impl<const D: usize> NewmarkCore<D> {
             vertical_spring,
             lateral_spring,
             gravity,
-            u: SVector::zeros(),
-            v: SVector::zeros(),
-            a: SVector::zeros(),
+            simd: pulp::Arch::new(),
+            mass_padded: Padded::from_slice(mass.as_slice()),
+            gravity_padded: Padded::from_slice(gravity.as_slice()),
+            damping_padded,
+            u: Padded::ZERO,
+            v: Padded::ZERO,
+            a: Padded::ZERO,
             in_contact: [true; WHEELS],
             liftoff_events: [0; WHEELS],
             cached_h: f64::NAN,
             cache_valid: [false; MASKS],
-            cache: Box::new([SMatrix::zeros(); MASKS]),
+            cache: AlignedVec::zeros(MASKS * D * p),
         }
     }
 
@@ -265,10 +319,11 @@ impl<const D: usize> NewmarkCore<D> {
     }
 
     /// Static equilibrium `K u = f_gravity + f_ground + extra` with all wheels in contact.
-    pub fn set_static(&mut self, ground: &[WheelGround; WHEELS], extra: &SVector<f64, D>) {
+    /// `extra`: the first `D` entries.
+    pub fn set_static(&mut self, ground: &[WheelGround; WHEELS], extra: &Padded) {
         let contact = [true; WHEELS];
         let (k, _) = self.assembled(&contact);
-        let mut f = self.gravity + extra;
+        let mut f = self.gravity + SVector::<f64, D>::from_column_slice(&extra[..D]);
         let still: [WheelGround; WHEELS] = std::array::from_fn(|w| WheelGround {
             z_rate: 0.0,
             y_rate: 0.0,
@@ -277,9 +332,9 @@ impl<const D: usize> NewmarkCore<D> {
         self.add_ground_forces(&contact, &still, &mut f);
         let inverse =
             invert(&k).expect("stiffness with all wheels on the ground is positive definite");
-        self.u = inverse * f;
-        self.v = SVector::zeros();
-        self.a = SVector::zeros();
+        self.u = Padded::from_slice((inverse * f).as_slice());
+        self.v = Padded::ZERO;
+        self.a = Padded::ZERO;
         self.in_contact = contact;
     }
 
@@ -288,8 +343,8 @@ impl<const D: usize> NewmarkCore<D> {
     pub fn wheel_vertical_force(
         &self,
         w: usize,
-        u: &SVector<f64, D>,
-        v: &SVector<f64, D>,
+        u: &Padded,
+        v: &Padded,
         ground: &[WheelGround; WHEELS],
     ) -> f64 {
         match self.vertical_spring[w] {
@@ -325,8 +380,13 @@ impl<const D: usize> NewmarkCore<D> {
             for i in 0..D {
                 eff[(i, i)] += 4.0 / (h * h) * self.mass[i];
             }
-            self.cache[mask] = invert(&eff)
+            let inverse = invert(&eff)
                 .ok_or_else(|| invalid("Newmark", "h", h, "effective stiffness is singular"))?;
+            let p = Self::P;
+            let block = &mut self.cache[mask * D * p..(mask + 1) * D * p];
+            for j in 0..D {
+                block[j * p..j * p + D].copy_from_slice(inverse.column(j).as_slice());
+            }
             self.cache_valid[mask] = true;
         }
         Ok(())
@@ -345,7 +405,7 @@ impl<const D: usize> NewmarkCore<D> {
         &mut self,
         h: f64,
         ground: &[WheelGround; WHEELS],
-        extra: &SVector<f64, D>,
+        extra: &Padded,
     ) -> Result<(), Error> {
         if !(h.is_finite() && h > 0.0) {
             return Err(invalid(
@@ -355,52 +415,134 @@ impl<const D: usize> NewmarkCore<D> {
                 "must be finite and positive",
             ));
         }
+        self.simd.dispatch(StepOp {
+            core: self,
+            h,
+            ground,
+            extra,
+        })
+    }
+
+    /// [`Self::step`] for one instruction set. Elementwise on the padded vectors, each
+    /// multiply-add fused: `w = a2 v + a`, inertia `a0 u + w`, damping argument `a1 u + v`,
+    /// `base = (g + extra) + M inertia + C (a1 u + v)`; per pass `u1 = E^-1 rhs`; after the
+    /// last pass `v1 = a1 du - v`, `acc1 = a0 du - w`.
+    #[inline(always)]
+    fn step_kernel<S: pulp::Simd>(
+        &mut self,
+        simd: S,
+        h: f64,
+        ground: &[WheelGround; WHEELS],
+        extra: &Padded,
+    ) -> Result<(), Error> {
+        let p = Self::P;
         let mut contact = self.in_contact;
         let a0 = 4.0 / (h * h);
         let a2 = 4.0 / h;
         let a1 = 2.0 / h;
-        let damp_arg = self.u * a1 + self.v;
-        let inertia = self.u * a0 + self.v * a2 + self.a;
-        let mut base = self.gravity + extra + self.mass.component_mul(&inertia);
-        base.gemv(1.0, &self.damping_free, &damp_arg, 1.0);
-        let (mut u1, mut v1, mut acc1) = (self.u, self.v, self.a);
+        let (s0, s1, s2) = (
+            simd.splat_f64s(a0),
+            simd.splat_f64s(a1),
+            simd.splat_f64s(a2),
+        );
+        let mut forces = Padded::ZERO;
+        let mut damp_arg = Padded::ZERO;
+        let mut w = Padded::ZERO;
+        {
+            let (u, v, a) = (
+                regs::<S>(&self.u, p),
+                regs::<S>(&self.v, p),
+                regs::<S>(&self.a, p),
+            );
+            let (m, g) = (
+                regs::<S>(&self.mass_padded, p),
+                regs::<S>(&self.gravity_padded, p),
+            );
+            let e = regs::<S>(extra, p);
+            let f = regs_mut::<S>(&mut forces, p);
+            let da = regs_mut::<S>(&mut damp_arg, p);
+            let wv = regs_mut::<S>(&mut w, p);
+            for r in 0..f.len() {
+                da[r] = simd.mul_add_f64s(u[r], s1, v[r]);
+                wv[r] = simd.mul_add_f64s(v[r], s2, a[r]);
+                let inertia = simd.mul_add_f64s(u[r], s0, wv[r]);
+                f[r] = simd.mul_add_f64s(m[r], inertia, simd.add_f64s(g[r], e[r]));
+            }
+        }
+        let mut base = Padded::ZERO;
+        gemv(
+            simd,
+            &self.damping_padded,
+            D,
+            p,
+            &damp_arg,
+            &forces,
+            &mut base,
+        );
+        // Each ground spring's force terms k g + c (g' + a1 u + v) on its DOF (eq. 17),
+        // added per pass to the DOFs of the springs in contact. Scalar: the DOFs are read and
+        // written one at a time (a vector load of scalar stores would stall).
+        let mut terms = [0.0; MAX_SPRINGS];
+        for (t, s) in terms.iter_mut().zip(&self.springs) {
+            let g = &ground[s.wheel];
+            let (x, xd) = if s.vertical {
+                (g.z, g.z_rate)
+            } else {
+                (g.y, g.y_rate)
+            };
+            *t = s.stiffness * x + s.damping * (xd + damp_arg[s.dof]);
+        }
+        let mut u1 = Padded::ZERO;
         for _ in 0..MAX_ACTIVE_SET_ITERATIONS {
             let mask = mask_of(&contact);
-            self.effective_inverse(mask, h)?;
-            // Ground springs in contact: k g + c (g' + a1 u + v) on their DOF (eq. 17).
+            if self.cached_h != h || !self.cache_valid[mask] {
+                self.effective_inverse(mask, h)?;
+            }
             let mut rhs = base;
-            for s in &self.springs {
+            for (t, s) in terms.iter().zip(&self.springs) {
                 if contact[s.wheel] {
-                    let g = &ground[s.wheel];
-                    let (x, xd) = if s.vertical {
-                        (g.z, g.z_rate)
-                    } else {
-                        (g.y, g.y_rate)
-                    };
-                    rhs[s.dof] += s.stiffness * x + s.damping * (xd + damp_arg[s.dof]);
+                    rhs[s.dof] += t;
                 }
             }
-            u1.gemv(1.0, &self.cache[mask], &rhs, 0.0);
-            let du = u1 - self.u;
-            v1 = du * a1 - self.v;
-            acc1 = du * a0 - self.v * a2 - self.a;
+            let inverse = &self.cache[mask * D * p..(mask + 1) * D * p];
+            gemv(simd, inverse, D, p, &rhs, &Padded::ZERO, &mut u1);
+            // The trial velocity on the vertical spring DOFs only, as the SIMD update below
+            // computes it (one fused multiply-add: the same bits).
             let mut next = contact;
-            for (w, c) in next.iter_mut().enumerate() {
-                *c = self.wheel_vertical_force(w, &u1, &v1, ground) <= 0.0;
+            for (wheel, c) in next.iter_mut().enumerate() {
+                *c = match self.vertical_spring[wheel] {
+                    Some(i) => {
+                        let s = &self.springs[i];
+                        let (k, g) = (s.dof, &ground[wheel]);
+                        let v1 = (u1[k] - self.u[k]).mul_add(a1, -self.v[k]);
+                        s.stiffness * (u1[k] - g.z) + s.damping * (v1 - g.z_rate) <= 0.0
+                    }
+                    None => true,
+                };
             }
             if next == contact {
                 break;
             }
             contact = next;
         }
+        {
+            let un = regs::<S>(&u1, p);
+            let wv = regs::<S>(&w, p);
+            let u = regs_mut::<S>(&mut self.u, p);
+            let v = regs_mut::<S>(&mut self.v, p);
+            let a = regs_mut::<S>(&mut self.a, p);
+            for r in 0..u.len() {
+                let du = simd.sub_f64s(un[r], u[r]);
+                v[r] = simd.mul_add_f64s(du, s1, simd.neg_f64s(v[r]));
+                a[r] = simd.mul_add_f64s(du, s0, simd.neg_f64s(wv[r]));
+                u[r] = un[r];
+            }
+        }
         for w in 0..WHEELS {
             if self.in_contact[w] && !contact[w] {
                 self.liftoff_events[w] += 1;
             }
         }
-        self.u = u1;
-        self.v = v1;
-        self.a = acc1;
         self.in_contact = contact;
         Ok(())
     }
@@ -441,9 +583,9 @@ impl<const D: usize> NewmarkCore<D> {
     }
 
     pub fn write_state(&self, out: &mut [f64]) {
-        out[..D].copy_from_slice(self.u.as_slice());
-        out[D..2 * D].copy_from_slice(self.v.as_slice());
-        out[2 * D..3 * D].copy_from_slice(self.a.as_slice());
+        out[..D].copy_from_slice(&self.u[..D]);
+        out[D..2 * D].copy_from_slice(&self.v[..D]);
+        out[2 * D..3 * D].copy_from_slice(&self.a[..D]);
         for w in 0..WHEELS {
             out[3 * D + w] = if self.in_contact[w] { 1.0 } else { 0.0 };
             out[3 * D + WHEELS + w] = self.liftoff_events[w] as f64;
@@ -486,9 +628,9 @@ impl<const D: usize> NewmarkCore<D> {
                 ));
             }
         }
-        self.u.copy_from_slice(&input[..D]);
-        self.v.copy_from_slice(&input[D..2 * D]);
-        self.a.copy_from_slice(&input[2 * D..3 * D]);
+        self.u[..D].copy_from_slice(&input[..D]);
+        self.v[..D].copy_from_slice(&input[D..2 * D]);
+        self.a[..D].copy_from_slice(&input[2 * D..3 * D]);
         for w in 0..WHEELS {
             self.in_contact[w] = input[3 * D + w] == 1.0;
             self.liftoff_events[w] = input[3 * D + WHEELS + w] as u64;
@@ -532,4 +674,37 @@ pub(crate) fn invert<const D: usize>(m: &SMatrix<f64, D, D>) -> Option<SMatrix<f
         }
     }
     Some(inv)
+}
+
+/// The flat states (as bits) of 400 steps over rough, bumpy ground with lift-off, wind loads
+/// and lateral forces: for the tests that the scalar and the dispatched kernels agree.
+#[cfg(test)]
+pub(crate) fn trajectory_bits(model: &mut dyn VehicleModel) -> (Vec<u64>, [u64; WHEELS]) {
+    let mut ex = StepExcitation::default();
+    model.set_static_equilibrium(&ex);
+    let mut out = VehicleResponse::default();
+    let mut state = vec![0.0; model.state_len()];
+    let mut bits = Vec::new();
+    for n in 0..400 {
+        let t = n as f64 * 2e-3;
+        for (w, g) in ex.ground.iter_mut().enumerate() {
+            let phase = 37.0 * t + 1.3 * w as f64;
+            // Sudden 25 cm drops every 0.2 s (beyond the ~0.1 m static tyre deflection) leave
+            // the wheels in the air.
+            let bump = if (n + 13 * w) % 100 < 10 { -0.25 } else { 0.0 };
+            g.z = 2e-3 * phase.sin() + bump;
+            g.z_rate = 0.074 * phase.cos();
+            g.y = 1e-3 * (5.0 * t).sin();
+            g.y_rate = 5e-3 * (5.0 * t).cos();
+        }
+        ex.body_loads.force = [0.0, 800.0 * (3.0 * t).sin(), -200.0];
+        ex.body_loads.moment = [300.0, -150.0 * t, 40.0];
+        ex.wheel_lateral_force = [120.0 * (7.0 * t).cos(), 100.0, 0.0, -50.0];
+        model.step(2e-3, &ex, &mut out).expect("step");
+        model.write_state(&mut state);
+        bits.extend(state.iter().map(|v| v.to_bits()));
+        bits.extend(out.wheel_force_z.iter().map(|v| v.to_bits()));
+    }
+    let events = model.liftoff_events();
+    (bits, events)
 }

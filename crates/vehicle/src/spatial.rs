@@ -21,6 +21,7 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 
 use crate::aero::BodyLoads;
 use crate::error::Error;
+use crate::kernels::Padded;
 use crate::model::{
     ComfortAccelerations, GroundSpring, NewmarkCore, StepExcitation, VehicleModel, VehicleResponse,
     GRAVITY, WHEELS,
@@ -47,7 +48,8 @@ pub struct SpatialVehicle {
     wheels: [[f64; 2]; WHEELS],
     seat: [f64; 3],
     highest_frequency_hz: f64,
-    extra: SVector<f64, D>,
+    /// External loads on the DOFs (zero-padded for the Newmark kernels).
+    extra: Padded,
 }
 
 /// Wheel local positions FL, FR, RL, RR.
@@ -140,7 +142,7 @@ impl SpatialVehicle {
                 spec.seat.above_cg_m,
             ],
             highest_frequency_hz,
-            extra: SVector::zeros(),
+            extra: Padded::ZERO,
         };
         vehicle.set_static_equilibrium(&StepExcitation::default());
         Ok(vehicle)
@@ -183,8 +185,7 @@ impl VehicleModel for SpatialVehicle {
     }
     fn advance(&mut self, h: f64, excitation: &StepExcitation) -> Result<(), Error> {
         self.load_vector(&excitation.body_loads, &excitation.wheel_lateral_force);
-        let extra = self.extra;
-        self.core.step(h, &excitation.ground, &extra)
+        self.core.step(h, &excitation.ground, &self.extra)
     }
     fn driver_state(&self) -> [f64; 3] {
         [self.core.u[YV], self.core.v[YV], self.core.v[YAW]]
@@ -228,5 +229,30 @@ impl VehicleModel for SpatialVehicle {
     }
     fn read_state(&mut self, input: &[f64]) -> Result<(), Error> {
         self.core.read_state(input)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::trajectory_bits;
+
+    /// The scalar kernels (`pulp::Arch::Scalar`) and the dispatched ones (AVX-512 / AVX2
+    /// where the CPU has them) give the same bits, lift-off included.
+    #[test]
+    fn scalar_and_dispatched_kernels_agree_bit_for_bit() {
+        for spec in [VehicleSpec::light_truck(), VehicleSpec::sedan_car()] {
+            let mut fast = SpatialVehicle::new(&spec).expect("valid");
+            let mut scalar = fast.clone();
+            scalar.core.simd = pulp::Arch::Scalar;
+            let (a, events) = trajectory_bits(&mut fast);
+            let (b, scalar_events) = trajectory_bits(&mut scalar);
+            assert!(
+                events.iter().any(|&e| e > 0),
+                "the wheels lift off: {events:?}"
+            );
+            assert_eq!(events, scalar_events);
+            assert!(a == b, "scalar and dispatched kernels differ");
+        }
     }
 }

@@ -14,6 +14,7 @@
 use nalgebra::{DMatrix, SMatrix, SVector};
 
 use crate::error::Error;
+use crate::kernels::Padded;
 use crate::model::{
     ComfortAccelerations, GroundSpring, NewmarkCore, StepExcitation, VehicleModel, VehicleResponse,
     WheelGround, GRAVITY, WHEELS,
@@ -39,7 +40,8 @@ pub struct VerticalFullCar {
     highest_frequency_hz: f64,
     /// Lateral motion of the deck at the vehicle (local), for the reported body motion.
     lateral: [f64; 3],
-    extra: SVector<f64, D>,
+    /// External loads on the DOFs (zero-padded for the Newmark kernels).
+    extra: Padded,
 }
 
 impl VerticalFullCar {
@@ -88,7 +90,7 @@ impl VerticalFullCar {
             cg_height: spec.body.cg_height_m,
             highest_frequency_hz,
             lateral: [0.0; 3],
-            extra: SVector::zeros(),
+            extra: Padded::ZERO,
         };
         model.set_static_equilibrium(&StepExcitation::default());
         Ok(model)
@@ -137,8 +139,7 @@ impl VehicleModel for VerticalFullCar {
     }
     fn advance(&mut self, h: f64, excitation: &StepExcitation) -> Result<(), Error> {
         self.load_vector(excitation);
-        let extra = self.extra;
-        self.core.step(h, &excitation.ground, &extra)?;
+        self.core.step(h, &excitation.ground, &self.extra)?;
         let (y, yd) = Self::mean_ground_lateral(&excitation.ground);
         self.lateral = [y, yd, (yd - self.lateral[1]) / h];
         Ok(())
@@ -230,5 +231,30 @@ impl VehicleModel for VerticalFullCar {
         self.core.read_state(&input[..n])?;
         self.lateral.copy_from_slice(&input[n..]);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::trajectory_bits;
+
+    /// The scalar kernels (`pulp::Arch::Scalar`) and the dispatched ones (AVX-512 / AVX2
+    /// where the CPU has them) give the same bits, lift-off included.
+    #[test]
+    fn scalar_and_dispatched_kernels_agree_bit_for_bit() {
+        for spec in [VehicleSpec::light_truck(), VehicleSpec::sedan_car()] {
+            let mut fast = VerticalFullCar::new(&spec).expect("valid");
+            let mut scalar = fast.clone();
+            scalar.core.simd = pulp::Arch::Scalar;
+            let (a, events) = trajectory_bits(&mut fast);
+            let (b, scalar_events) = trajectory_bits(&mut scalar);
+            assert!(
+                events.iter().any(|&e| e > 0),
+                "the wheels lift off: {events:?}"
+            );
+            assert_eq!(events, scalar_events);
+            assert!(a == b, "scalar and dispatched kernels differ");
+        }
     }
 }

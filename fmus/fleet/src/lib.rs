@@ -410,14 +410,14 @@ impl CoSimUnit for FleetUnit {
             RoughnessConvention::from_name(values.string(self.slots.road_convention))
                 .map_err(|e| UnitError::new(format!("parameter roadConvention: {e}")))?;
         let roughness = values.real(self.slots.road_roughness);
-        spec.road.roughness_coefficient = match roughness {
-            r if r == 0.0 => None,
-            r if r.is_finite() && r > 0.0 => Some(r),
-            r => {
-                return Err(UnitError::new(format!(
-                    "parameter roadRoughness = {r} must be a positive A_r in m3/cycle, or 0 for the class value"
-                )))
-            }
+        spec.road.roughness_coefficient = if roughness == 0.0 {
+            None
+        } else if roughness.is_finite() && roughness > 0.0 {
+            Some(roughness)
+        } else {
+            return Err(UnitError::new(format!(
+                "parameter roadRoughness = {roughness} must be a positive A_r in m3/cycle, or 0 for the class value"
+            )));
         };
         spec.wind.enabled = values.boolean(self.slots.wind_on);
         spec.driver.enabled = values.boolean(self.slots.driver_on);
