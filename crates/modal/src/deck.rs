@@ -24,9 +24,9 @@
 //! A point outside `[x of the first deck node, x of the last deck node]` is off the bridge
 //! (INTERFACE.md "fleet": rigid road): zero motion, no force.
 
-use crate::aligned::AlignedVec;
 use crate::basis::{ModalBasis, DOFS_PER_NODE};
 use crate::error::Error;
+use vbww_aligned::AlignedVec;
 
 /// DOFs kept per deck node in the interpolation table, in this order.
 pub(crate) const TABLE_DOFS: [usize; 5] = [1, 2, 3, 4, 5]; // uy, uz, rx, ry, rz

@@ -23,12 +23,12 @@
 use serde::{Deserialize, Serialize};
 use vbww_layout::BridgeLayout;
 
-use crate::aligned::AlignedVec;
 use crate::basis::{ModalBasis, NodeSet, DOFS_PER_NODE};
 use crate::deck::{padded, DeckInterpolator, DeckWeights, NODE_DOFS};
 use crate::error::{invalid, Error};
 use crate::kernels::{axpy5, axpy_modes, dots4, dots5, LANES};
 use crate::newmark::{ModalNewmark, NewmarkParams, StepCoefficients};
+use vbww_aligned::AlignedVec;
 
 /// Modal damping used by the stepper.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]

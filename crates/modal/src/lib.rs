@@ -43,7 +43,6 @@
 //! ```
 #![forbid(unsafe_code)]
 
-mod aligned;
 pub mod basis;
 pub mod deck;
 pub mod dynamics;

@@ -13,9 +13,8 @@
 //! zero-padded to [`LANES`]-multiple rows), each row summed over the columns in one fixed
 //! order. So the instruction set changes the speed, never a result bit.
 
-use std::ops::{Deref, DerefMut};
-
 use pulp::Simd;
+pub(crate) use vbww_aligned::AlignedVec;
 
 /// Rows are padded to a multiple of this (one AVX-512 register, two AVX2 ones).
 pub(crate) const LANES: usize = 8;
@@ -49,63 +48,6 @@ impl Padded {
         let mut p = Self::ZERO;
         p.0[..values.len()].copy_from_slice(values);
         p
-    }
-}
-
-/// Alignment of an [`AlignedVec`]'s first element, in bytes.
-const ALIGN: usize = 64;
-const SLACK: usize = ALIGN / std::mem::size_of::<f64>();
-
-/// A fixed-length `f64` buffer whose first element sits on a 64-byte boundary; derefs to a
-/// slice. A heap block is only 16-byte aligned, so a column could straddle two cache lines;
-/// every column stride here is a multiple of 64 bytes, so aligning the start aligns every
-/// column. Safe code only: the buffer is over-allocated and the aligned window found from
-/// the address; the values, and so the results, do not depend on it.
-pub(crate) struct AlignedVec {
-    storage: Vec<f64>,
-    start: usize,
-    len: usize,
-}
-
-impl AlignedVec {
-    /// `len` zeros.
-    pub(crate) fn zeros(len: usize) -> Self {
-        let storage = vec![0.0; len + SLACK];
-        let address = storage.as_ptr() as usize;
-        let start = ((ALIGN - address % ALIGN) % ALIGN) / std::mem::size_of::<f64>();
-        Self {
-            storage,
-            start,
-            len,
-        }
-    }
-}
-
-impl Deref for AlignedVec {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
-        &self.storage[self.start..self.start + self.len]
-    }
-}
-
-impl DerefMut for AlignedVec {
-    fn deref_mut(&mut self) -> &mut [f64] {
-        &mut self.storage[self.start..self.start + self.len]
-    }
-}
-
-impl Clone for AlignedVec {
-    /// A clone is a new allocation: aligned afresh.
-    fn clone(&self) -> Self {
-        let mut v = Self::zeros(self.len);
-        v.copy_from_slice(self);
-        v
-    }
-}
-
-impl std::fmt::Debug for AlignedVec {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_list().entries(self.iter()).finish()
     }
 }
 
@@ -164,19 +106,6 @@ pub(crate) fn gemv<S: Simd>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn aligned_and_cloned_aligned() {
-        for len in [0, 1, 7, 8, 1000] {
-            let mut v = AlignedVec::zeros(len);
-            assert_eq!(v.len(), len);
-            assert_eq!(v.as_ptr() as usize % ALIGN, 0);
-            v.iter_mut().enumerate().for_each(|(i, x)| *x = i as f64);
-            let c = v.clone();
-            assert_eq!(c.as_ptr() as usize % ALIGN, 0);
-            assert_eq!(&c[..], &v[..]);
-        }
-    }
 
     struct Gemv<'a> {
         cols: &'a [f64],

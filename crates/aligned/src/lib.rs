@@ -1,22 +1,24 @@
-//! [`AlignedVec`]: an `f64` buffer whose first element sits on a 64-byte boundary.
+//! [`AlignedVec`]: an `f64` buffer whose first element sits on a 64-byte boundary, for the
+//! SIMD kernels of the bridge's modal step (vbww-modal) and the vehicles' Newmark step
+//! (vbww-vehicle).
 //!
-//! The step kernels load the mode vectors 32 bytes (AVX2) at a time. A heap block is only
+//! The step kernels load their vectors 32 or 64 bytes (AVX2, AVX-512) at a time. A heap block is only
 //! 16-byte aligned (and a large one, from `mmap`, starts 16 bytes past a page), so a table
 //! could start 16 bytes off a 32-byte boundary and then every other load would straddle
 //! two cache lines; on the development VM the same step ran ~10 % slower or faster
 //! depending on where the allocator put the tables. Every row stride in the stepper is a
 //! multiple of 64 bytes ([`crate::kernels::LANES`] `f64`s), so aligning the start aligns
-//! every row. Safe code only: the buffer is over-allocated and the aligned window found
+//! every row (the vehicles' column strides likewise). Safe code only: the buffer is over-allocated and the aligned window found
 //! from the address (`ptr as usize`); the values, and so the results, do not depend on it.
 
 use std::ops::{Deref, DerefMut};
 
 /// Alignment of the first element, in bytes.
-const ALIGN: usize = 64;
+pub const ALIGN: usize = 64;
 const SLACK: usize = ALIGN / std::mem::size_of::<f64>();
 
 /// A fixed-length `f64` buffer aligned to 64 bytes; derefs to a slice.
-pub(crate) struct AlignedVec {
+pub struct AlignedVec {
     storage: Vec<f64>,
     start: usize,
     len: usize,
@@ -24,7 +26,7 @@ pub(crate) struct AlignedVec {
 
 impl AlignedVec {
     /// `len` zeros.
-    pub(crate) fn zeros(len: usize) -> Self {
+    pub fn zeros(len: usize) -> Self {
         let storage = vec![0.0; len + SLACK];
         let start = aligned_start(&storage);
         Self {
@@ -35,7 +37,7 @@ impl AlignedVec {
     }
 
     /// A copy of `values`.
-    pub(crate) fn from_slice(values: &[f64]) -> Self {
+    pub fn from_slice(values: &[f64]) -> Self {
         let mut v = Self::zeros(values.len());
         v.copy_from_slice(values);
         v
