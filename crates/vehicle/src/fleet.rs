@@ -362,7 +362,6 @@ struct FleetVehicle {
     // State.
     y_delta: f64,
     previous_contacts: [ContactInput; WHEELS],
-    previous_wind: VehicleWindInput,
     excitation: StepExcitation,
     response: VehicleResponse,
 }
@@ -387,9 +386,10 @@ pub struct Fleet {
     time: f64,
 }
 
-/// Values per vehicle in the flat state besides the model's own: y_delta, previous wind (2),
-/// previous contacts (16), excitation (16 ground + 6 loads + 4 wheel forces).
-const VEHICLE_EXTRA_STATE: usize = 1 + 2 + 4 * WHEELS + 4 * WHEELS + 6 + WHEELS;
+/// Values per vehicle in the flat state besides the model's own: y_delta, previous contacts
+/// (16), excitation (16 ground + 6 loads + 4 wheel forces). (The wind needs no start-of-step
+/// value: the wind loads are sampled once per step, at its end.)
+const VEHICLE_EXTRA_STATE: usize = 1 + 4 * WHEELS + 4 * WHEELS + 6 + WHEELS;
 
 impl Fleet {
     /// Builds the fleet: validates the description, generates the lanes' road tracks from
@@ -449,7 +449,6 @@ impl Fleet {
                 model,
                 y_delta: 0.0,
                 previous_contacts: [ContactInput::default(); WHEELS],
-                previous_wind: VehicleWindInput::default(),
                 excitation: StepExcitation::default(),
                 response: VehicleResponse::default(),
             };
@@ -680,7 +679,6 @@ impl Fleet {
             }
         }
         v.previous_contacts = *end;
-        v.previous_wind = *end_wind;
         Ok(())
     }
 
@@ -798,8 +796,6 @@ impl Fleet {
                 k += 1;
             };
             put(v.y_delta);
-            put(v.previous_wind.wind_u);
-            put(v.previous_wind.wind_w);
             for c in &v.previous_contacts {
                 [c.v, c.w, c.vdot, c.wdot].into_iter().for_each(&mut put);
             }
@@ -851,10 +847,6 @@ impl Fleet {
                 x
             };
             v.y_delta = take();
-            v.previous_wind = VehicleWindInput {
-                wind_u: take(),
-                wind_w: take(),
-            };
             for c in &mut v.previous_contacts {
                 *c = ContactInput {
                     v: take(),
