@@ -10,7 +10,9 @@
 //! frequency has to be C^{|j−m|} (Davenport, C = exp(−λωΔ/(2πU))). Two schemes:
 //! * [`DeckCoherence::PhaseWalk`] (default): point j carries the harmonic
 //!   sqrt(2S(ω_l)Δω) cos(ω_l t + θ_jl) with θ_1l ~ U(0, 2π) and θ_{j+1,l} = θ_jl + δ_jl,
-//!   δ_jl i.i.d. Cauchy with scale γ_l = λω_lΔ/(2πU). The Cauchy characteristic function
+//!   δ_jl i.i.d. Cauchy with scale γ_l = λω_lΔ/(2πU), wrapped to (−π, π) and drawn by the
+//!   wrapped Cauchy's quantile so that a seed's field varies smoothly with U
+//!   ([`wrapped_cauchy_increment`]). The Cauchy characteristic function
 //!   gives E[e^{i(θ_j−θ_{j+r})}] = e^{−rγ_l} = C^r exactly, so the ensemble cross-spectrum is
 //!   S·C^{|j−k|}; every point has deterministic amplitudes (its temporal PSD equals the
 //!   target exactly, as in Shinozuka/Deodatis' schemes).
@@ -155,6 +157,29 @@ fn uniform_phase(rng: &mut ChaCha8Rng) -> Complex64 {
     Complex64::from_polar(1.0, 2.0 * PI * rng.random::<f64>())
 }
 
+/// The phase increment δ of [`DeckCoherence::PhaseWalk`] between neighbouring deck points
+/// for the coherence `c` = C = e^{−γ}, from the uniform number `r` ∈ [0, 1).
+///
+/// A Cauchy increment of scale γ taken modulo 2π is wrapped-Cauchy distributed with
+/// ρ = e^{−γ} = C, whose CDF F(δ) = ½ + atan(((1 + ρ)/(1 − ρ)) tan(δ/2))/π inverts to
+/// δ = 2 atan(tanh(γ/2) tan(π(r − ½))) on (−π, π) (differentiate F: the wrapped Cauchy
+/// density (1 − ρ²)/(2π(1 + ρ² − 2ρ cos δ)); Mardia & Jupp, *Directional Statistics*,
+/// 2000, on the wrapped Cauchy). Same distribution, so E[e^{iδ}] = C still; but drawn through this
+/// quantile, δ moves by at most |Δγ/γ| rad when γ changes (|∂δ/∂γ| ≤ 1/sinh γ, and γ/sinh γ ≤ 1).
+/// The earlier draw γ·tan(π(r − ½)) mod 2π moved by Δγ·|tan| — unbounded with the Cauchy
+/// tail — so a 1 % change of the mean wind re-randomised the field a few hundred metres
+/// along the deck: with one seed, OVTV against U jumped between neighbouring wind speeds
+/// (fig. 11's single-seed study: 0.270 at U = 19.375, 0.371 at 19.531 m/s) and bisections
+/// converged onto those jumps. Now one seed is one realisation that varies smoothly with
+/// U, the other parameters of the coherence and the deck spacing (common random numbers
+/// across a sweep; test `deck_field_varies_smoothly_with_the_mean_wind`).
+pub fn wrapped_cauchy_increment(c: f64, r: f64) -> f64 {
+    // tanh(γ/2) = (1 − C)/(1 + C); C ≤ 0 (no coherence) gives a uniform increment.
+    let c = c.clamp(0.0, 1.0);
+    let slope = (1.0 - c) / (1.0 + c);
+    2.0 * (slope * (PI * (r - 0.5)).tan()).atan()
+}
+
 impl WindField {
     /// Generates the fields for `samples` samples (horizon/dt + 1). `deck` are equally spaced
     /// points at one height (spacing = distance of the first two); `towers` any points.
@@ -219,12 +244,11 @@ impl WindField {
                         } else {
                             match spec.deck_scheme {
                                 DeckCoherence::PhaseWalk => {
-                                    // Cauchy increment with scale γ = −ln C (PhaseWalk docs).
-                                    let gamma = -coh[l].max(1e-300).ln();
                                     let r: f64 = rng.random();
-                                    let delta =
-                                        (gamma * (PI * (r - 0.5)).tan()).rem_euclid(2.0 * PI);
-                                    x[l] * Complex64::from_polar(1.0, delta)
+                                    x[l] * Complex64::from_polar(
+                                        1.0,
+                                        wrapped_cauchy_increment(coh[l], r),
+                                    )
                                 }
                                 DeckCoherence::CholeskyRecursion => {
                                     // G_jm = C^{j−m} sqrt(1−C²) (m ≥ 2), C^{j−1} (m = 1):
@@ -382,6 +406,56 @@ pub(crate) fn cholesky_with_jitter(m: DMatrix<f64>) -> Result<DMatrix<f64>, Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// E[e^{ikδ}] over r uniform, by the midpoint rule on a fine grid of r: the quantile
+    /// maps the uniform measure onto the increment's distribution, so this is its
+    /// characteristic function at k.
+    fn characteristic(c: f64, k: f64) -> Complex64 {
+        let n = 400_000;
+        let sum: Complex64 = (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) / n as f64;
+                Complex64::from_polar(1.0, k * wrapped_cauchy_increment(c, r))
+            })
+            .sum();
+        sum / n as f64
+    }
+
+    #[test]
+    fn the_phase_walk_increment_is_wrapped_cauchy_with_the_target_coherence() {
+        // The wrapped Cauchy's characteristic function is ρ^|k| (a Cauchy's e^{−γ|k|} at
+        // integer k): the first gives the Davenport coherence C between neighbours, the
+        // second a property the previous draw (Cauchy mod 2π) had as well.
+        for c in [0.02, 0.3, 0.7, 0.95] {
+            for k in [1.0, 2.0, 3.0] {
+                let phi = characteristic(c, k);
+                let expected = c.powf(k);
+                assert!(
+                    (phi.re - expected).abs() < 1e-4 && phi.im.abs() < 1e-9,
+                    "C = {c}, k = {k}: E[e^(ik delta)] = {phi}, expected {expected}"
+                );
+            }
+        }
+        // No coherence: uniform on the circle; full coherence: no increment.
+        assert!(characteristic(0.0, 1.0).norm() < 1e-5);
+        assert!(wrapped_cauchy_increment(1.0, 0.123).abs() < 1e-15);
+        assert!(wrapped_cauchy_increment(1.0, 0.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_phase_walk_increment_moves_little_when_the_coherence_moves() {
+        // |∂δ/∂ln γ| ≤ γ/sinh γ ≤ 1 for every r, so a 1 % change of γ (of U) moves δ by at
+        // most 0.01 rad, whatever the tail of r.
+        for &c in &[0.01, 0.2, 0.6, 0.9, 0.99] {
+            let gamma: f64 = -f64::ln(c);
+            let c2 = (-(gamma * 1.01)).exp();
+            for i in 0..10_000 {
+                let r = (i as f64 + 0.5) / 10_000.0;
+                let d = wrapped_cauchy_increment(c, r) - wrapped_cauchy_increment(c2, r);
+                assert!(d.abs() <= 0.0101, "C = {c}, r = {r}: δ moved by {d}");
+            }
+        }
+    }
 
     #[test]
     fn cholesky_of_a_non_finite_matrix_is_an_error_not_a_hang() {

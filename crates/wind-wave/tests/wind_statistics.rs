@@ -335,3 +335,50 @@ fn tower_field_cross_spectra_and_variance() {
         );
     }
 }
+
+/// Pearson correlation of two equally long series.
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+#[test]
+fn deck_field_varies_smoothly_with_the_mean_wind() {
+    // One seed must be one realisation across a wind-speed sweep: a bisection for a
+    // critical wind speed compares neighbouring U of the same seed. Fig. 11's bisection
+    // steps U = 19.375 → 19.53125 m/s (0.8 %); along the paper's 83-point deck the field at
+    // the far end (1172 m from the first point) must stay nearly the same series. (With
+    // the Cauchy draw mod 2π it did not: the phases at the far end were re-randomised.)
+    let g = grid();
+    let pts = deck_points(83);
+    let field = |u: f64| {
+        let w = MeanWind::from_speed_at(u, Z_DECK, Roughness::Fixed { z0: 0.01 }).unwrap();
+        let spec = WindFieldSpec {
+            grid: g,
+            decay: 10.0,
+            deck_scheme: DeckCoherence::PhaseWalk,
+            seed: 1,
+        };
+        WindField::generate(&spec, &w, &pts, &[], g.fft_len).unwrap()
+    };
+    let (a, b) = (field(19.375), field(19.53125));
+    let mut worst: f64 = 1.0;
+    for j in [0, 41, 82] {
+        for col in [a.deck_u_column(j), a.deck_w_column(j)] {
+            let r = correlation(&a.table().series(col), &b.table().series(col));
+            worst = worst.min(r);
+        }
+    }
+    println!("worst correlation between U = 19.375 and 19.53125 m/s along the deck: {worst:.4}");
+    assert!(
+        worst > 0.99,
+        "the field changed with a 0.8 % change of U: correlation {worst}"
+    );
+}
