@@ -609,6 +609,20 @@ impl Sweep {
             }
             let id = format!("c{:0width$}", n + 1);
             let mut assess = if s.fleet.count == 1 {
+                if self.base.fleet.count > 1 {
+                    // A single vehicle taken from a traffic base is the base's assessed
+                    // vehicle with the others removed: the same start, so it crosses the
+                    // bridge at the same time, in the same wind, waves and road, and the
+                    // comparison isolates the traffic (paper Fig. 14). Started at the
+                    // fleet's head instead it met another stretch of the same wind field:
+                    // with one seed that alone moved the truck's OVTV at U = 15 by +34 %.
+                    let k = self
+                        .assess
+                        .as_ref()
+                        .and_then(|a| a.iter().max().copied())
+                        .unwrap_or(self.base.run.assess_vehicle);
+                    s.fleet.lead_distance += (k.max(1) - 1) as f64 * s.fleet.spacing;
+                }
                 vec![1]
             } else {
                 self.assess
@@ -667,6 +681,17 @@ speed = 15.0
         assert_eq!(cases[0].assess, vec![1]);
         assert_eq!(cases[11].assess, vec![15]);
         assert_eq!(cases[0].id, "c001");
+        // The single vehicle is the traffic's 15th alone: it starts where the 15th does
+        // (14 spacings behind the head), so it crosses in the same wind at the same time.
+        let (single, traffic) = (&cases[0].scenario.fleet, &cases[11].scenario.fleet);
+        assert_eq!(
+            single.lead_distance,
+            traffic.lead_distance + 14.0 * traffic.spacing
+        );
+        assert_eq!(
+            cases[0].scenario.duration(1172.0),
+            cases[11].scenario.duration(1172.0)
+        );
     }
 
     fn parse_with(axes: &str, rest: &str) -> Result<Sweep> {
