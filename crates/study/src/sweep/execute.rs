@@ -316,39 +316,12 @@ impl LocalExecutor {
         cases: &[Case],
         on_done: impl Fn(&CaseResult) + Sync,
     ) -> Vec<CaseResult> {
-        // Run the cases that share a sky and a sea one after another (the threads take them
-        // side by side), so the environment's remembered wind and wave fields
-        // (`WindField::generate_memoised`) serve them all; results go back in case order.
-        let order = sharing_order(cases);
-        let ordered: Vec<&Case> = order.iter().map(|&i| &cases[i]).collect();
-        let results = parallel_map(&ordered, self.jobs, |case| {
+        parallel_map(cases, self.jobs, |case| {
             let r = self.run_case(case);
             on_done(&r);
             r
-        });
-        let mut slots: Vec<Option<CaseResult>> = (0..cases.len()).map(|_| None).collect();
-        for (i, r) in order.into_iter().zip(results) {
-            slots[i] = Some(r);
-        }
-        slots
-            .into_iter()
-            .map(|r| r.expect("every case ran"))
-            .collect()
+        })
     }
-}
-
-/// The order to run `cases` in: grouped by what the wind and wave fields depend on in a
-/// scenario (the wind and wave seeds and the mean wind speed), otherwise as given (a stable
-/// sort). The order of running changes no result: each case is deterministic on its own.
-pub(crate) fn sharing_order(cases: &[Case]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..cases.len()).collect();
-    order.sort_by(|&a, &b| {
-        let (a, b) = (&cases[a].scenario, &cases[b].scenario);
-        (a.wind.seed, a.waves.seed)
-            .cmp(&(b.wind.seed, b.waves.seed))
-            .then(a.wind.mean_speed.total_cmp(&b.wind.mean_speed))
-    });
-    order
 }
 
 /// Runs `f` over `items` on `jobs` threads (a shared work queue); results in item order.
@@ -441,31 +414,6 @@ mod tests {
             window_end: 1e-300,
             window_complete: false,
         }
-    }
-
-    #[test]
-    fn cases_sharing_a_sky_and_a_sea_run_one_after_another_otherwise_in_order() {
-        let with = |id: &str, u: f64, wind_seed: i32| {
-            let mut c = case(id);
-            c.scenario.wind.mean_speed = u;
-            c.scenario.wind.seed = wind_seed;
-            c
-        };
-        let cases = [
-            with("truck-10", 10.0, 1),
-            with("truck-5", 5.0, 1),
-            with("sedan-10", 10.0, 1),
-            with("sedan-5", 5.0, 1),
-            with("truck-5-seed-0", 5.0, 0),
-        ];
-        let ids: Vec<&str> = sharing_order(&cases)
-            .into_iter()
-            .map(|i| cases[i].id.as_str())
-            .collect();
-        assert_eq!(
-            ids,
-            ["truck-5-seed-0", "truck-5", "sedan-5", "truck-10", "sedan-10"]
-        );
     }
 
     #[test]
