@@ -2,19 +2,20 @@
 //! master drives any conforming FMU exactly as a third-party master would.
 
 use std::path::Path;
+use std::sync::Arc;
 
-use vbww_fmi_import::{Causality as FmiCausality, Fmu, FmuState, Instance, VariableKind};
+use vbww_fmi_import::{Causality as FmiCausality, Fmu, FmuPool, FmuState, Instance, VariableKind};
 
 use crate::error::SlaveError;
 use crate::slave::{Causality, Slave, SlotId, VarId, Variable};
 
-/// One FMU instance as a slave of the master. Owns its `Fmu` (unpacked files and library)
-/// and the FMU-state handles the master's slots refer to; the handles are overwritten in
+/// One FMU instance as a slave of the master. Holds its `Fmu` (unpacked files and library,
+/// its own or shared through an [`FmuPool`]) and the FMU-state handles the master's slots refer to; the handles are overwritten in
 /// place (`fmi2GetFMUstate` with a non-NULL state), so no state is allocated per step.
 pub struct FmiSlave {
     name: String,
     guid: String,
-    fmu: Fmu,
+    fmu: Arc<Fmu>,
     instance: Instance,
     variables: Vec<Variable>,
     states: Vec<FmuState>,
@@ -36,6 +37,29 @@ impl FmiSlave {
     /// Opens `path` and instantiates it as component `name`.
     pub fn open(name: &str, path: &Path, logging_on: bool) -> Result<FmiSlave, SlaveError> {
         let fmu = Fmu::open(path).map_err(|e| SlaveError::new(name, e.to_string()))?;
+        FmiSlave::instantiate(name, Arc::new(fmu), logging_on)
+    }
+
+    /// As [`FmiSlave::open`], with the `Fmu` taken from `pool` (opened there once per file
+    /// and shared by the instances of consecutive runs: a sweep's cases).
+    pub fn open_in(
+        pool: &FmuPool,
+        name: &str,
+        path: &Path,
+        logging_on: bool,
+    ) -> Result<FmiSlave, SlaveError> {
+        let fmu = pool
+            .open(path)
+            .map_err(|e| SlaveError::new(name, e.to_string()))?;
+        FmiSlave::instantiate(name, fmu, logging_on)
+    }
+
+    /// Instantiates `fmu` as component `name`.
+    pub fn instantiate(
+        name: &str,
+        fmu: Arc<Fmu>,
+        logging_on: bool,
+    ) -> Result<FmiSlave, SlaveError> {
         let md = fmu.model_description();
         let guid = md.guid.clone();
         let variables = md

@@ -31,6 +31,7 @@ pub mod ffi;
 mod fmu;
 mod instance;
 pub mod model_description;
+mod pool;
 
 pub use archive::ExtractLimits;
 pub use cleanup::remove_unpack_folders_on_termination_signals;
@@ -41,3 +42,4 @@ pub use instance::{FmuState, Instance, MAX_PENDING_MESSAGES};
 pub use model_description::{
     Causality, CoSimulation, Initial, ModelDescription, ScalarVariable, Variability, VariableKind,
 };
+pub use pool::FmuPool;

@@ -2,15 +2,27 @@
 //! life of the process, so instances of a unit in one process (a sweep's cases run by one
 //! worker, a master's tests, the conformance tests' thousands of instances) pay a set-up
 //! once per distinct input. Written here rather than taken from a caching crate because
-//! what is needed is a dozen lines: a bounded list under a mutex, looked up by equality
-//! (keys hold `f64`s, so no `Hash`), with the computation run outside the lock.
+//! what is needed is a few dozen lines: a bounded list under a mutex, looked up by
+//! equality (keys hold `f64`s, so no `Hash`), with each key's computation run under its own
+//! lock, so that threads asking for the same key compute it once.
 
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+/// One remembered value, or the place where it is being computed: a thread that asks for a
+/// key another thread is computing waits for that result instead of computing it again
+/// (a sweep runs the cases that share a wind field side by side on its threads).
+type Slot<V> = Arc<Mutex<Option<V>>>;
 
 /// A bounded memo from `K` to `V`: the oldest entry goes when a new one does not fit.
 pub struct Memo<K, V> {
-    entries: Mutex<Vec<(K, V)>>,
+    entries: Mutex<Vec<(K, Slot<V>)>>,
     keep: usize,
+}
+
+/// A lock whose holder panicked still guards a complete value or none (values are stored
+/// whole), so poisoning is ignored.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 impl<K: PartialEq, V: Clone> Memo<K, V> {
@@ -22,40 +34,74 @@ impl<K: PartialEq, V: Clone> Memo<K, V> {
         }
     }
 
-    fn lock(&self) -> MutexGuard<'_, Vec<(K, V)>> {
-        // A poisoned lock only means another thread panicked while holding it; the list
-        // is still a list of complete entries (entries are pushed whole).
-        self.entries.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    /// The remembered value for `key`, if any.
-    pub fn get(&self, key: &K) -> Option<V> {
-        self.lock()
+    fn slot(&self, key: &K) -> Option<Slot<V>> {
+        lock(&self.entries)
             .iter()
             .find(|(k, _)| k == key)
-            .map(|(_, v)| v.clone())
+            .map(|(_, slot)| Arc::clone(slot))
     }
 
-    /// The remembered value for `key`, or `make()`'s, remembered when it succeeds. Two
-    /// threads missing at once both compute; the first result is kept (the computation
-    /// is deterministic, so they are equal).
+    /// The remembered value for `key`, if any (waiting while another thread computes it).
+    pub fn get(&self, key: &K) -> Option<V> {
+        let slot = self.slot(key)?;
+        let value = lock(&slot).clone();
+        value
+    }
+
+    /// The remembered value for `key`, or `make()`'s, remembered when it succeeds. A thread
+    /// that asks for a key being computed waits for it; a failed computation is not
+    /// remembered (the next caller tries again).
     pub fn get_or_try_insert_with<E>(
         &self,
         key: K,
         make: impl FnOnce() -> Result<V, E>,
     ) -> Result<V, E> {
-        if let Some(v) = self.get(&key) {
-            return Ok(v);
+        self.get_or_try_insert_with_if(key, make, |_| true)
+    }
+
+    /// As [`Memo::get_or_try_insert_with`], but a new value is remembered only when
+    /// `remember(&value)` says so (e.g. not a field of gigabytes, which would outlive the
+    /// instance that needed it).
+    pub fn get_or_try_insert_with_if<E>(
+        &self,
+        key: K,
+        make: impl FnOnce() -> Result<V, E>,
+        remember: impl FnOnce(&V) -> bool,
+    ) -> Result<V, E> {
+        if self.keep == 0 {
+            return make();
         }
-        let value = make()?;
-        let mut entries = self.lock();
-        if !entries.iter().any(|(k, _)| *k == key) && self.keep > 0 {
-            if entries.len() >= self.keep {
-                entries.remove(0);
+        let slot = {
+            let mut entries = lock(&self.entries);
+            match entries.iter().find(|(k, _)| *k == key) {
+                Some((_, slot)) => Arc::clone(slot),
+                None => {
+                    if entries.len() >= self.keep {
+                        entries.remove(0);
+                    }
+                    let slot: Slot<V> = Arc::new(Mutex::new(None));
+                    entries.push((key, Arc::clone(&slot)));
+                    slot
+                }
             }
-            entries.push((key, value.clone()));
+        };
+        // The list is unlocked: other keys are looked up and computed meanwhile; this key's
+        // callers queue on its slot.
+        let mut value = lock(&slot);
+        if let Some(v) = value.as_ref() {
+            return Ok(v.clone());
         }
-        Ok(value)
+        match make() {
+            Ok(v) if remember(&v) => {
+                *value = Some(v.clone());
+                Ok(v)
+            }
+            other => {
+                drop(value);
+                lock(&self.entries).retain(|(_, s)| !Arc::ptr_eq(s, &slot));
+                other
+            }
+        }
     }
 }
 
@@ -81,6 +127,40 @@ mod tests {
         // NaN never equals itself: never remembered as a hit, always computed.
         memo.get_or_try_insert_with(f64::NAN, || make(1)).unwrap();
         assert_eq!(memo.get(&f64::NAN), None);
+    }
+
+    #[test]
+    fn a_value_refused_by_the_predicate_is_returned_but_not_remembered() {
+        let memo: Memo<u8, u32> = Memo::new(4);
+        assert_eq!(
+            memo.get_or_try_insert_with_if(1, || Ok::<_, ()>(1_000_000), |v| *v < 1000),
+            Ok(1_000_000)
+        );
+        assert_eq!(memo.get(&1), None);
+        assert_eq!(
+            memo.get_or_try_insert_with_if(2, || Ok::<_, ()>(7), |v| *v < 1000),
+            Ok(7)
+        );
+        assert_eq!(memo.get(&2), Some(7));
+    }
+
+    #[test]
+    fn threads_asking_for_one_key_at_once_compute_it_once() {
+        let memo: Memo<u8, u32> = Memo::new(2);
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        std::thread::scope(|scope| {
+            for _ in 0..4 {
+                scope.spawn(|| {
+                    let v = memo.get_or_try_insert_with(9, || {
+                        calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        std::thread::sleep(std::time::Duration::from_millis(100));
+                        Ok::<_, ()>(42)
+                    });
+                    assert_eq!(v, Ok(42));
+                });
+            }
+        });
+        assert_eq!(calls.load(std::sync::atomic::Ordering::SeqCst), 1);
     }
 
     #[test]

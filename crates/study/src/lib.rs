@@ -16,7 +16,7 @@ use anyhow::{Context, Result};
 
 pub use run::{assess_scenario, simulate_scenario, ScenarioRun, ScenarioVerdict};
 pub use scenario::Scenario;
-pub use simulation::{read_vehicle_record, CaseRun, SspArchive};
+pub use simulation::{read_vehicle_record, CaseRun, RunKind};
 pub use sweep::{
     run_sweep, run_sweep_with_resume, write_outputs, Case, CaseOutcome, CaseResult, CriticalSpeeds,
     LocalExecutor, MonteCarloSpec, Phase, Resume, SeedSource, Spread, Sweep, SweepOptions,

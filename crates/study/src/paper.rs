@@ -22,7 +22,7 @@ use vbww_plots::Index;
 
 use crate::figures::{describe, number, SweepTable};
 use crate::scenario::Scenario;
-use crate::simulation::{self, SspArchive};
+use crate::simulation::{self, RunKind};
 use crate::sweep::{Axis, Sweep, SweepOptions, SweepOutcome, SweepRun, Val};
 use crate::units::UnitCache;
 
@@ -1413,7 +1413,7 @@ fn run_case_study(
         &[],
         "the case study",
         quiet,
-        SspArchive::Write,
+        RunKind::Standalone,
     )?;
     simulation::require_completed(&run)?;
     let assessments = simulation::assess_case(&s, &run, &[s.run.assess_vehicle])?;
@@ -1441,6 +1441,8 @@ fn mean_case_seconds(path: &Path) -> Option<f64> {
 /// Runs the case study and every figure, draws the figures and writes OUT/report.md.
 /// A step that fails is reported in the report, not raised; `progress` hears of each step.
 pub fn run_paper(o: &PaperOptions, progress: &mut OnPaperProgress<'_>) -> Result<PaperOutcome> {
+    // Every figure's sweep shares one pool of loaded units (`FmuPool::process_shared`).
+    let _units_stay_loaded = vbww_fmi_import::FmuPool::process_shared();
     let started = Instant::now();
     let paper_dir = match &o.paper_dir {
         Some(d) => d.clone(),

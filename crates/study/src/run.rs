@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use crate::scenario::Scenario;
-use crate::simulation::{self, CaseRun, SspArchive};
+use crate::simulation::{self, CaseRun, RunKind};
 
 /// A scenario simulated by [`simulate_scenario`].
 #[derive(Debug)]
@@ -53,7 +53,7 @@ pub fn simulate_scenario(
         &[],
         &path.display().to_string(),
         quiet,
-        SspArchive::Write,
+        RunKind::Standalone,
     )?;
     Ok(ScenarioRun { scenario: s, run })
 }

@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 
 use crate::scenario::{self, Scenario};
 use crate::units::UnitFiles;
+use vbww_fmi_import::FmuPool;
 
 /// One simulated scenario: where its files are and the master's figures.
 #[derive(Debug)]
@@ -24,14 +25,17 @@ pub struct CaseRun {
 /// The system description for libcosim (`cosim_ssp_execution_create` on this file).
 const LIBCOSIM_SSD: &str = "libcosim.ssd";
 
-/// Whether a run also writes `system.ssp`, the SSP archive with the three FMUs inside.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SspArchive {
-    Write,
-    /// Sweep cases: the archive is ~14 MB of FMUs deflated again per case, which costs
-    /// about half a second and, over a study of hundreds of cases, gigabytes; the case's
-    /// SystemStructure.ssd and run.toml still describe it.
-    Skip,
+/// How a run is set up: on its own, or as one case of a sweep.
+#[derive(Debug, Clone, Copy)]
+pub enum RunKind<'a> {
+    /// A run on its own (`vbww run`, the paper's case study): it opens its units itself and
+    /// also writes `system.ssp`, the SSP archive with the three FMUs inside.
+    Standalone,
+    /// A sweep's case: its units come from the sweep's pool (loaded once, shared by the
+    /// cases), and no `system.ssp` is written: the archive is ~14 MB of FMUs deflated again
+    /// per case, which costs about half a second and, over a study of hundreds of cases,
+    /// gigabytes; the case's SystemStructure.ssd and run.toml still describe it.
+    SweepCase(&'a FmuPool),
 }
 
 /// Opens the units `sources`, applies the scenario, and runs it into `out` (an existing,
@@ -43,7 +47,7 @@ pub(crate) fn simulate_case(
     extra: &[usize],
     label: &str,
     quiet: bool,
-    archive: SspArchive,
+    kind: RunKind<'_>,
 ) -> Result<CaseRun> {
     use vbww_cosim::Slave;
     for (_, p) in sources {
@@ -53,10 +57,11 @@ pub(crate) fn simulate_case(
     }
     let mut slaves = Vec::new();
     for (name, p) in sources {
-        slaves.push(
-            vbww_cosim::FmiSlave::open(name, p, false)
-                .with_context(|| format!("loading {}", p.display()))?,
-        );
+        let slave = match kind {
+            RunKind::SweepCase(pool) => vbww_cosim::FmiSlave::open_in(pool, name, p, false),
+            RunKind::Standalone => vbww_cosim::FmiSlave::open(name, p, false),
+        };
+        slaves.push(slave.with_context(|| format!("loading {}", p.display()))?);
     }
     scenario::check_fleet(s, &slaves[1])?;
     scenario::apply_parameters(s, &mut slaves)?;
@@ -89,7 +94,7 @@ pub(crate) fn simulate_case(
     let mut for_libcosim = system.clone();
     for_libcosim.boundary_connections.clear();
     vbww_cosim::write_ssd(&for_libcosim, &out.join(LIBCOSIM_SSD))?;
-    if archive == SspArchive::Write {
+    if let RunKind::Standalone = kind {
         // The same system as a self-contained SSP archive (FMUs inside), for other SSP tools.
         vbww_cosim::write_ssp(&system, &out.join("system.ssp"))?;
     }

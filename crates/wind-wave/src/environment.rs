@@ -296,8 +296,8 @@ pub struct Environment {
     tower_factor: Vec<f64>,
     midspan_x: f64,
     horizon: f64,
-    wind_field: Option<WindField>,
-    wave_field: Option<WaveField>,
+    wind_field: Option<std::sync::Arc<WindField>>,
+    wave_field: Option<std::sync::Arc<WaveField>>,
     pile_levels: usize,
     foundations: usize,
     self_excited: Option<SelfExcitedModel>,
@@ -384,7 +384,7 @@ impl Environment {
                 .iter()
                 .map(|p| WindPoint { x: p.x, z: p.z })
                 .collect();
-            Some(WindField::generate(&spec, &wind, &d, &t, samples)?)
+            Some(WindField::generate_memoised(&spec, &wind, &d, &t, samples)?)
         } else {
             None
         };
@@ -401,7 +401,7 @@ impl Environment {
         };
         let wave_field = if foundations > 0 && (u10 > 0.0 || params.waves.regular_wave.is_some()) {
             let geometry = pile_group_geometry(params, layout)?;
-            Some(WaveField::generate(
+            Some(WaveField::generate_memoised(
                 &params.waves,
                 u10,
                 geometry,
@@ -479,10 +479,10 @@ impl Environment {
         self.deck_mean
     }
     pub fn wind_field(&self) -> Option<&WindField> {
-        self.wind_field.as_ref()
+        self.wind_field.as_deref()
     }
     pub fn wave_field(&self) -> Option<&WaveField> {
-        self.wave_field.as_ref()
+        self.wave_field.as_deref()
     }
     pub fn self_excited_model(&self) -> Option<&SelfExcitedModel> {
         self.self_excited.as_ref()

@@ -334,6 +334,37 @@ pub struct SeaSampling {
 }
 
 impl WaveField {
+    /// [`WaveField::generate`], remembered for the life of the process by all its inputs
+    /// (as [`crate::wind_field::WindField::generate_memoised`]: a sweep's cases that share
+    /// the sea share one generation; the field is immutable and shared, not copied).
+    pub fn generate_memoised(
+        params: &WaveParams,
+        u10: f64,
+        geometry: PileGroupGeometry,
+        foundations: usize,
+        sampling: SeaSampling,
+        seed: u64,
+    ) -> Result<std::sync::Arc<Self>, Error> {
+        type Key = (WaveParams, f64, PileGroupGeometry, usize, SeaSampling, u64);
+        static SEAS: vbww_memo::Memo<Key, std::sync::Arc<WaveField>> = vbww_memo::Memo::new(2);
+        let key = (
+            params.clone(),
+            u10,
+            geometry.clone(),
+            foundations,
+            sampling,
+            seed,
+        );
+        SEAS.get_or_try_insert_with_if(
+            key,
+            || {
+                Self::generate(params, u10, geometry, foundations, sampling, seed)
+                    .map(std::sync::Arc::new)
+            },
+            |sea| sea.bytes() <= crate::wind_field::MEMOISED_FIELD_BYTES,
+        )
+    }
+
     /// Generates the sea for `foundations` foundations.
     pub fn generate(
         params: &WaveParams,

@@ -180,7 +180,42 @@ pub fn wrapped_cauchy_increment(c: f64, r: f64) -> f64 {
     2.0 * (slope * (PI * (r - 0.5)).tan()).atan()
 }
 
+/// The largest wind or wave field remembered past its instance (bytes): two of each are
+/// kept, so a process holds at most 4 × 256 MB of remembered fields.
+pub const MEMOISED_FIELD_BYTES: usize = 256 << 20;
+
 impl WindField {
+    /// [`WindField::generate`], remembered for the life of the process by everything that
+    /// defines the field (spectral grid, coherence, seed, mean-wind profile, points, sample
+    /// count): cases of a sweep that differ only in what the wind does not depend on (the
+    /// vehicle, its lane and speed when the horizon is the same, waves on or off, the road)
+    /// share one generation, the largest cost of an environment's set-up (issue 13). The
+    /// field is immutable once made, so it is shared, not copied. At most two fields of at
+    /// most [`MEMOISED_FIELD_BYTES`] each are kept (the paper case's is 40 MB: 23,900
+    /// samples × 210 columns); a larger field (a long horizon) is not remembered, so it goes
+    /// with its instance.
+    pub fn generate_memoised(
+        spec: &WindFieldSpec,
+        wind: &MeanWind,
+        deck: &[WindPoint],
+        towers: &[WindPoint],
+        samples: usize,
+    ) -> Result<std::sync::Arc<Self>, Error> {
+        type Key = (
+            WindFieldSpec,
+            MeanWind,
+            Vec<WindPoint>,
+            Vec<WindPoint>,
+            usize,
+        );
+        static FIELDS: vbww_memo::Memo<Key, std::sync::Arc<WindField>> = vbww_memo::Memo::new(2);
+        FIELDS.get_or_try_insert_with_if(
+            (*spec, *wind, deck.to_vec(), towers.to_vec(), samples),
+            || Self::generate(spec, wind, deck, towers, samples).map(std::sync::Arc::new),
+            |field| field.table().bytes() <= MEMOISED_FIELD_BYTES,
+        )
+    }
+
     /// Generates the fields for `samples` samples (horizon/dt + 1). `deck` are equally spaced
     /// points at one height (spacing = distance of the first two); `towers` any points.
     pub fn generate(
@@ -455,6 +490,42 @@ mod tests {
                 assert!(d.abs() <= 0.0101, "C = {c}, r = {r}: δ moved by {d}");
             }
         }
+    }
+
+    #[test]
+    fn a_remembered_field_is_the_generated_one_and_only_for_the_same_inputs() {
+        let grid = FrequencyGrid::new(1.0, 0.01, 0.05).unwrap();
+        let spec = WindFieldSpec {
+            grid,
+            decay: 10.0,
+            deck_scheme: DeckCoherence::PhaseWalk,
+            seed: 77,
+        };
+        let wind =
+            MeanWind::from_speed_at(12.0, 45.0, crate::mean_wind::Roughness::Fixed { z0: 0.01 })
+                .unwrap();
+        let deck: Vec<WindPoint> = (0..5)
+            .map(|j| WindPoint {
+                x: 14.0 * j as f64,
+                z: 45.0,
+            })
+            .collect();
+        let towers = [WindPoint { x: 0.0, z: 60.0 }];
+        let first = WindField::generate_memoised(&spec, &wind, &deck, &towers, 400).unwrap();
+        let again = WindField::generate_memoised(&spec, &wind, &deck, &towers, 400).unwrap();
+        assert!(std::sync::Arc::ptr_eq(&first, &again), "not remembered");
+        let fresh = WindField::generate(&spec, &wind, &deck, &towers, 400).unwrap();
+        assert_eq!(*first, fresh);
+        let other_seed = WindFieldSpec { seed: 78, ..spec };
+        let other = WindField::generate_memoised(&other_seed, &wind, &deck, &towers, 400).unwrap();
+        assert_ne!(*other, fresh);
+        let faster =
+            MeanWind::from_speed_at(12.5, 45.0, crate::mean_wind::Roughness::Fixed { z0: 0.01 })
+                .unwrap();
+        let other = WindField::generate_memoised(&spec, &faster, &deck, &towers, 400).unwrap();
+        assert_ne!(*other, fresh);
+        let longer = WindField::generate_memoised(&spec, &wind, &deck, &towers, 401).unwrap();
+        assert_eq!(longer.table().samples(), 401);
     }
 
     #[test]

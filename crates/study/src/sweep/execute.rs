@@ -5,15 +5,16 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use super::plan::Case;
-use crate::simulation::{self, SspArchive};
+use crate::simulation::{self, RunKind};
 use crate::units::{CaseUnits, UnitCache, UnitFiles};
+use vbww_fmi_import::FmuPool;
 
 /// The figures of one assessed vehicle that a study aggregates (`sweep.csv`'s columns; the
 /// full assessment is in the case's `summary.json`).
@@ -169,7 +170,7 @@ impl CaseResult {
 
 /// Runs one case into `out/cases/<id>/` on `sources`; a failure (an error or a panic) is
 /// the outcome, written to `error.txt`, never raised.
-fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles) -> CaseResult {
+fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles, pool: &FmuPool) -> CaseResult {
     let started = Instant::now();
     let dir = out.join("cases").join(&case.id);
     let attempt =
@@ -183,7 +184,7 @@ fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles) -> CaseResult {
                 &case.assess,
                 &format!("case {}", case.id),
                 true,
-                SspArchive::Skip,
+                RunKind::SweepCase(pool),
             )?;
             simulation::require_completed(&run)?;
             let assessments = simulation::assess_case(&case.scenario, &run, &case.assess)?;
@@ -232,6 +233,11 @@ pub struct LocalExecutor {
     out: PathBuf,
     units: CaseUnits,
     jobs: usize,
+    /// The units' FMUs, opened once and shared by the cases (`FmuPool::process_shared`):
+    /// a unit's library stays loaded between cases, so what it remembers for its next
+    /// instance (the flutter-derivative fit, the modal basis, the road tracks, the wind and
+    /// wave fields) is computed once per distinct input, not once per case.
+    pool: Arc<FmuPool>,
 }
 
 impl LocalExecutor {
@@ -259,6 +265,7 @@ impl LocalExecutor {
             out,
             units,
             jobs: jobs.max(1),
+            pool: FmuPool::process_shared(),
         })
     }
 
@@ -272,6 +279,7 @@ impl LocalExecutor {
             out,
             units,
             jobs: jobs.max(1),
+            pool: FmuPool::process_shared(),
         })
     }
 
@@ -293,7 +301,7 @@ impl LocalExecutor {
     /// Runs one case on the calling thread and writes its record; a failure is its outcome.
     pub fn run_case(&self, case: &Case) -> CaseResult {
         let result = match self.units.for_case(case) {
-            Some(sources) => run_case_on(case, &self.out, sources),
+            Some(sources) => run_case_on(case, &self.out, sources, &self.pool),
             None => CaseResult {
                 case: case.clone(),
                 outcome: Err(format!(
@@ -316,12 +324,39 @@ impl LocalExecutor {
         cases: &[Case],
         on_done: impl Fn(&CaseResult) + Sync,
     ) -> Vec<CaseResult> {
-        parallel_map(cases, self.jobs, |case| {
+        // Run the cases that share a sky and a sea one after another (the threads take them
+        // side by side), so the environment's remembered wind and wave fields
+        // (`WindField::generate_memoised`) serve them all; results go back in case order.
+        let order = sharing_order(cases);
+        let ordered: Vec<&Case> = order.iter().map(|&i| &cases[i]).collect();
+        let results = parallel_map(&ordered, self.jobs, |case| {
             let r = self.run_case(case);
             on_done(&r);
             r
-        })
+        });
+        let mut slots: Vec<Option<CaseResult>> = (0..cases.len()).map(|_| None).collect();
+        for (i, r) in order.into_iter().zip(results) {
+            slots[i] = Some(r);
+        }
+        slots
+            .into_iter()
+            .map(|r| r.expect("every case ran"))
+            .collect()
     }
+}
+
+/// The order to run `cases` in: grouped by what the wind and wave fields depend on in a
+/// scenario (the wind and wave seeds and the mean wind speed), otherwise as given (a stable
+/// sort). The order of running changes no result: each case is deterministic on its own.
+pub(crate) fn sharing_order(cases: &[Case]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..cases.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (a, b) = (&cases[a].scenario, &cases[b].scenario);
+        (a.wind.seed, a.waves.seed)
+            .cmp(&(b.wind.seed, b.waves.seed))
+            .then(a.wind.mean_speed.total_cmp(&b.wind.mean_speed))
+    });
+    order
 }
 
 /// Runs `f` over `items` on `jobs` threads (a shared work queue); results in item order.
@@ -414,6 +449,37 @@ mod tests {
             window_end: 1e-300,
             window_complete: false,
         }
+    }
+
+    #[test]
+    fn cases_sharing_a_sky_and_a_sea_run_one_after_another_otherwise_in_order() {
+        let with = |id: &str, u: f64, wind_seed: i32| {
+            let mut c = case(id);
+            c.scenario.wind.mean_speed = u;
+            c.scenario.wind.seed = wind_seed;
+            c
+        };
+        let cases = [
+            with("truck-10", 10.0, 1),
+            with("truck-5", 5.0, 1),
+            with("sedan-10", 10.0, 1),
+            with("sedan-5", 5.0, 1),
+            with("truck-5-seed-0", 5.0, 0),
+        ];
+        let ids: Vec<&str> = sharing_order(&cases)
+            .into_iter()
+            .map(|i| cases[i].id.as_str())
+            .collect();
+        assert_eq!(
+            ids,
+            [
+                "truck-5-seed-0",
+                "truck-5",
+                "sedan-5",
+                "truck-10",
+                "sedan-10"
+            ]
+        );
     }
 
     #[test]
