@@ -758,6 +758,12 @@ pub unsafe fn model_description<U: CoSimUnit>(
     sign * text.len() as isize
 }
 
+/// Forgets what this library's memos remember ([`vbww_memo::forget_all`]); called by
+/// [`export_fmu!`]'s unload hook. Nothing may unwind into the dynamic linker.
+pub fn forget_remembered() {
+    let _ = std::panic::catch_unwind(vbww_memo::forget_all);
+}
+
 /// Exports all 34 FMI 2.0 common and co-simulation functions for a [`CoSimUnit`], plus
 /// `vbwwModelDescription` for the packer. Use once, in the unit's `cdylib` crate:
 /// `vbww_fmi::export_fmu!(MyUnit);`
@@ -771,6 +777,16 @@ macro_rules! export_fmu {
             use $crate::export as e;
             use $crate::ffi::*;
             type U = $unit;
+
+            // Run by the dynamic linker when this library is unloaded (dlclose) and at
+            // process exit: frees what the unit's memos remember, which as statics would
+            // otherwise stay allocated in the host after the code is gone, once per load.
+            #[used]
+            #[link_section = ".fini_array"]
+            static __VBWW_FORGET_AT_UNLOAD: extern "C" fn() = __vbww_forget_at_unload;
+            extern "C" fn __vbww_forget_at_unload() {
+                e::forget_remembered();
+            }
 
             #[no_mangle]
             pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {

@@ -6,6 +6,7 @@
 //! equality (keys hold `f64`s, so no `Hash`), with each key's computation run under its own
 //! lock, so that threads asking for the same key compute it once.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// One remembered value, or the place where it is being computed: a thread that asks for a
@@ -17,6 +18,37 @@ type Slot<V> = Arc<Mutex<Option<V>>>;
 pub struct Memo<K, V> {
     entries: Mutex<Vec<(K, Slot<V>)>>,
     keep: usize,
+    /// Listed in [`forget_all`]'s registry (at the first value remembered).
+    registered: AtomicBool,
+}
+
+/// What [`forget_all`] needs of a memo.
+trait Forget: Sync {
+    fn forget(&self);
+}
+
+impl<K: Send, V: Send> Forget for Memo<K, V> {
+    fn forget(&self) {
+        // Taken out under the lock, dropped after it: a value's destructor runs unlocked.
+        let entries = std::mem::take(&mut *lock(&self.entries));
+        drop(entries);
+    }
+}
+
+/// Every memo of this copy of the crate that has remembered something.
+static REGISTRY: Mutex<Vec<&'static dyn Forget>> = Mutex::new(Vec::new());
+
+/// Forgets what every memo remembers (values still used elsewhere live on with their
+/// users). A unit library calls it when it is unloaded (`vbww_fmi::export_fmu!`): memos are
+/// statics, which Rust never drops, so without it what they held would stay allocated in
+/// the host after the library's code is gone, at every load (a master that loads an FMU per
+/// run, as fmpy's `simulate_fmu` does, lost 120 MB a run to the remembered wind and wave
+/// fields).
+pub fn forget_all() {
+    let memos: Vec<&'static dyn Forget> = lock(&REGISTRY).clone();
+    for memo in memos {
+        memo.forget();
+    }
 }
 
 /// A lock whose holder panicked still guards a complete value or none (values are stored
@@ -25,16 +57,28 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-impl<K: PartialEq, V: Clone> Memo<K, V> {
-    /// A memo that keeps at most `keep` entries (usable in a `static`).
+impl<K: PartialEq + Send + 'static, V: Clone + Send + 'static> Memo<K, V> {
+    /// A memo that keeps at most `keep` entries (a `static`: the methods take `&'static
+    /// self`, so that [`forget_all`] can reach every memo).
     pub const fn new(keep: usize) -> Self {
         Memo {
             entries: Mutex::new(Vec::new()),
             keep,
+            registered: AtomicBool::new(false),
         }
     }
 
-    fn slot(&self, key: &K) -> Option<Slot<V>> {
+    /// The number of values remembered now.
+    pub fn len(&'static self) -> usize {
+        lock(&self.entries).len()
+    }
+
+    /// Whether nothing is remembered now.
+    pub fn is_empty(&'static self) -> bool {
+        self.len() == 0
+    }
+
+    fn slot(&'static self, key: &K) -> Option<Slot<V>> {
         lock(&self.entries)
             .iter()
             .find(|(k, _)| k == key)
@@ -42,7 +86,7 @@ impl<K: PartialEq, V: Clone> Memo<K, V> {
     }
 
     /// The remembered value for `key`, if any (waiting while another thread computes it).
-    pub fn get(&self, key: &K) -> Option<V> {
+    pub fn get(&'static self, key: &K) -> Option<V> {
         let slot = self.slot(key)?;
         let value = lock(&slot).clone();
         value
@@ -52,7 +96,7 @@ impl<K: PartialEq, V: Clone> Memo<K, V> {
     /// that asks for a key being computed waits for it; a failed computation is not
     /// remembered (the next caller tries again).
     pub fn get_or_try_insert_with<E>(
-        &self,
+        &'static self,
         key: K,
         make: impl FnOnce() -> Result<V, E>,
     ) -> Result<V, E> {
@@ -63,13 +107,16 @@ impl<K: PartialEq, V: Clone> Memo<K, V> {
     /// `remember(&value)` says so (e.g. not a field of gigabytes, which would outlive the
     /// instance that needed it).
     pub fn get_or_try_insert_with_if<E>(
-        &self,
+        &'static self,
         key: K,
         make: impl FnOnce() -> Result<V, E>,
         remember: impl FnOnce(&V) -> bool,
     ) -> Result<V, E> {
         if self.keep == 0 {
             return make();
+        }
+        if !self.registered.swap(true, Ordering::AcqRel) {
+            lock(&REGISTRY).push(self);
         }
         let slot = {
             let mut entries = lock(&self.entries);
@@ -111,7 +158,8 @@ mod tests {
 
     #[test]
     fn remembers_computes_once_and_forgets_the_oldest() {
-        let memo: Memo<f64, u32> = Memo::new(2);
+        static MEMO: Memo<f64, u32> = Memo::new(2);
+        let memo = &MEMO;
         let calls = std::cell::Cell::new(0);
         let make = |v: u32| {
             calls.set(calls.get() + 1);
@@ -131,7 +179,8 @@ mod tests {
 
     #[test]
     fn a_value_refused_by_the_predicate_is_returned_but_not_remembered() {
-        let memo: Memo<u8, u32> = Memo::new(4);
+        static MEMO: Memo<u8, u32> = Memo::new(4);
+        let memo = &MEMO;
         assert_eq!(
             memo.get_or_try_insert_with_if(1, || Ok::<_, ()>(1_000_000), |v| *v < 1000),
             Ok(1_000_000)
@@ -146,7 +195,8 @@ mod tests {
 
     #[test]
     fn threads_asking_for_one_key_at_once_compute_it_once() {
-        let memo: Memo<u8, u32> = Memo::new(2);
+        static MEMO: Memo<u8, u32> = Memo::new(2);
+        let memo = &MEMO;
         let calls = std::sync::atomic::AtomicUsize::new(0);
         std::thread::scope(|scope| {
             for _ in 0..4 {
@@ -165,7 +215,8 @@ mod tests {
 
     #[test]
     fn a_failed_computation_is_not_remembered() {
-        let memo: Memo<u8, u8> = Memo::new(4);
+        static MEMO: Memo<u8, u8> = Memo::new(4);
+        let memo = &MEMO;
         assert_eq!(memo.get_or_try_insert_with(1, || Err("no")), Err("no"));
         assert_eq!(memo.get_or_try_insert_with(1, || Ok::<_, &str>(5)), Ok(5));
     }

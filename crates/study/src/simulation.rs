@@ -36,6 +36,8 @@ pub enum RunKind<'a> {
     /// per case, which costs about half a second and, over a study of hundreds of cases,
     /// gigabytes; the case's SystemStructure.ssd and run.toml still describe it.
     SweepCase(&'a FmuPool),
+    /// A sweep's case that opens its units itself (`VBWW_FMU_POOL=off`).
+    SweepCaseUnpooled,
 }
 
 /// Opens the units `sources`, applies the scenario, and runs it into `out` (an existing,
@@ -59,7 +61,9 @@ pub(crate) fn simulate_case(
     for (name, p) in sources {
         let slave = match kind {
             RunKind::SweepCase(pool) => vbww_cosim::FmiSlave::open_in(pool, name, p, false),
-            RunKind::Standalone => vbww_cosim::FmiSlave::open(name, p, false),
+            RunKind::Standalone | RunKind::SweepCaseUnpooled => {
+                vbww_cosim::FmiSlave::open(name, p, false)
+            }
         };
         slaves.push(slave.with_context(|| format!("loading {}", p.display()))?);
     }

@@ -170,7 +170,7 @@ impl CaseResult {
 
 /// Runs one case into `out/cases/<id>/` on `sources`; a failure (an error or a panic) is
 /// the outcome, written to `error.txt`, never raised.
-fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles, pool: &FmuPool) -> CaseResult {
+fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles, pool: Option<&FmuPool>) -> CaseResult {
     let started = Instant::now();
     let dir = out.join("cases").join(&case.id);
     let attempt =
@@ -184,7 +184,10 @@ fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles, pool: &FmuPool) -> 
                 &case.assess,
                 &format!("case {}", case.id),
                 true,
-                RunKind::SweepCase(pool),
+                match pool {
+                    Some(pool) => RunKind::SweepCase(pool),
+                    None => RunKind::SweepCaseUnpooled,
+                },
             )?;
             simulation::require_completed(&run)?;
             let assessments = simulation::assess_case(&case.scenario, &run, &case.assess)?;
@@ -236,8 +239,9 @@ pub struct LocalExecutor {
     /// The units' FMUs, opened once and shared by the cases (`FmuPool::process_shared`):
     /// a unit's library stays loaded between cases, so what it remembers for its next
     /// instance (the flutter-derivative fit, the modal basis, the road tracks, the wind and
-    /// wave fields) is computed once per distinct input, not once per case.
-    pool: Arc<FmuPool>,
+    /// wave fields) is computed once per distinct input, not once per case. `None` when
+    /// `VBWW_FMU_POOL=off` (each case opens its units afresh: for measuring the pool).
+    pool: Option<Arc<FmuPool>>,
 }
 
 impl LocalExecutor {
@@ -265,7 +269,7 @@ impl LocalExecutor {
             out,
             units,
             jobs: jobs.max(1),
-            pool: FmuPool::process_shared(),
+            pool: sweep_pool(),
         })
     }
 
@@ -279,7 +283,7 @@ impl LocalExecutor {
             out,
             units,
             jobs: jobs.max(1),
-            pool: FmuPool::process_shared(),
+            pool: sweep_pool(),
         })
     }
 
@@ -301,7 +305,7 @@ impl LocalExecutor {
     /// Runs one case on the calling thread and writes its record; a failure is its outcome.
     pub fn run_case(&self, case: &Case) -> CaseResult {
         let result = match self.units.for_case(case) {
-            Some(sources) => run_case_on(case, &self.out, sources, &self.pool),
+            Some(sources) => run_case_on(case, &self.out, sources, self.pool.as_deref()),
             None => CaseResult {
                 case: case.clone(),
                 outcome: Err(format!(
@@ -357,6 +361,16 @@ pub(crate) fn sharing_order(cases: &[Case]) -> Vec<usize> {
             .then(a.wind.mean_speed.total_cmp(&b.wind.mean_speed))
     });
     order
+}
+
+/// The pool a sweep's cases take their units from: the process's, unless the environment
+/// variable `VBWW_FMU_POOL` is `off` (every case then opens its units afresh, as before
+/// the pool existed; a switch for measuring what the pool saves).
+fn sweep_pool() -> Option<Arc<FmuPool>> {
+    match std::env::var("VBWW_FMU_POOL").as_deref() {
+        Ok("off") => None,
+        _ => Some(FmuPool::process_shared()),
+    }
 }
 
 /// Runs `f` over `items` on `jobs` threads (a shared work queue); results in item order.
