@@ -120,12 +120,21 @@ def test_container_built_from_the_ssp_agrees_with_vbww(tmp_path):
     span = ours.max() - ours.min()
     start = abs(ours[0] - theirs[0]) / span
     worst = np.max(np.abs(ours - theirs)) / span
+    deflection = abs(ours[0])
+    of_deflection = abs(ours[0] - theirs[0]) / deflection
     print(f"\ncontainer vs vbww run, midspan.w over 10 s: range {span:.4e} m; difference at t = 0 "
-          f"{start:.2e} of it, at most {worst:.2e}")
+          f"{start:.2e} of it, at most {worst:.2e}; {of_deflection:.2e} of the deflection at t = 0 "
+          f"({deflection:.4e} m)")
     # The container initialises each unit once, in order, without the values its inputs get
     # from the loop: the environment's loads at t = 0 miss the self-excited load on the deck's
-    # static deflection, which vbww's exchange iterates to (0.3 % of the static deflection).
-    assert start < 2e-3
+    # deflection at t = 0, which vbww's exchange iterates to (the next test shows that this is
+    # all: without self-excited forces both start alike). That load is the aerodynamic
+    # stiffness times the deflection, so the start differs by a fraction of the deflection
+    # that grows with U²: measured 0.71 % at U = 10 m/s (seed 1; 5.2e-5 m of 7.4e-3 m). It
+    # was bounded by the 10 s record's range before (2e-3 of it), which depends on the seed's
+    # turbulence, not on this mechanism: the wind field's change of 2026-12-22 (smooth in U)
+    # gave the same seed another realisation, a smaller range, and 2.8e-3 of it.
+    assert of_deflection < 1e-2
     # From there on the container steps as the master does: the difference is the start's,
     # decaying, and no more.
     assert worst <= start * 1.05 + 1e-4, (start, worst)
