@@ -10,8 +10,9 @@ use crate::error::SlaveError;
 use crate::slave::{Causality, Slave, SlotId, VarId, Variable};
 
 /// One FMU instance as a slave of the master. Holds its `Fmu` (unpacked files and library,
-/// its own or shared through an [`FmuPool`]) and the FMU-state handles the master's slots refer to; the handles are overwritten in
-/// place (`fmi2GetFMUstate` with a non-NULL state), so no state is allocated per step.
+/// its own or shared through an [`FmuPool`]) and the FMU-state handles the master's slots
+/// refer to; the handles are overwritten in place (`fmi2GetFMUstate` with a non-NULL
+/// state), so no state is allocated per step.
 pub struct FmiSlave {
     name: String,
     guid: String,

@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use std::time::SystemTime;
 
 use crate::error::ImportError;
-use crate::fmu::{Fmu, OpenOptions};
+use crate::fmu::Fmu;
 
 /// What identifies one version of a `.fmu` file: a file rewritten in place (a repack) is
 /// opened again.
@@ -45,22 +45,13 @@ impl FileVersion {
 /// keep their library and folder until they are freed.
 #[derive(Debug, Default)]
 pub struct FmuPool {
-    options: OpenOptions,
     open: Mutex<Vec<(FileVersion, Arc<Fmu>)>>,
 }
 
 impl FmuPool {
-    /// An empty pool opening with the default [`OpenOptions`].
+    /// An empty pool (its FMUs are opened with [`Fmu::open`]'s defaults).
     pub fn new() -> FmuPool {
         FmuPool::default()
-    }
-
-    /// An empty pool opening with `options`.
-    pub fn with_options(options: OpenOptions) -> FmuPool {
-        FmuPool {
-            options,
-            open: Mutex::new(Vec::new()),
-        }
     }
 
     /// The open `Fmu` of `path`, opened now if the pool has none for this version of the
@@ -75,7 +66,7 @@ impl FmuPool {
         }
         // Opened outside the lock: unpacking and loading take a while, and other files'
         // requests need not wait. Two threads opening one file at once keep the first.
-        let fmu = Arc::new(Fmu::open_with(path, &self.options)?);
+        let fmu = Arc::new(Fmu::open(path)?);
         if fmu
             .model_description()
             .co_simulation

@@ -32,12 +32,11 @@ pub enum RunKind<'a> {
     /// also writes `system.ssp`, the SSP archive with the three FMUs inside.
     Standalone,
     /// A sweep's case: its units come from the sweep's pool (loaded once, shared by the
-    /// cases), and no `system.ssp` is written: the archive is ~14 MB of FMUs deflated again
-    /// per case, which costs about half a second and, over a study of hundreds of cases,
-    /// gigabytes; the case's SystemStructure.ssd and run.toml still describe it.
-    SweepCase(&'a FmuPool),
-    /// A sweep's case that opens its units itself (`VBWW_FMU_POOL=off`).
-    SweepCaseUnpooled,
+    /// cases; `None` with `VBWW_FMU_POOL=off`: opened by the case), and no `system.ssp` is
+    /// written: the archive is ~14 MB of FMUs deflated again per case, which costs about
+    /// half a second and, over a study of hundreds of cases, gigabytes; the case's
+    /// SystemStructure.ssd and run.toml still describe it.
+    SweepCase(Option<&'a FmuPool>),
 }
 
 /// Opens the units `sources`, applies the scenario, and runs it into `out` (an existing,
@@ -60,8 +59,8 @@ pub(crate) fn simulate_case(
     let mut slaves = Vec::new();
     for (name, p) in sources {
         let slave = match kind {
-            RunKind::SweepCase(pool) => vbww_cosim::FmiSlave::open_in(pool, name, p, false),
-            RunKind::Standalone | RunKind::SweepCaseUnpooled => {
+            RunKind::SweepCase(Some(pool)) => vbww_cosim::FmiSlave::open_in(pool, name, p, false),
+            RunKind::Standalone | RunKind::SweepCase(None) => {
                 vbww_cosim::FmiSlave::open(name, p, false)
             }
         };

@@ -184,10 +184,7 @@ fn run_case_on(case: &Case, out: &Path, sources: &UnitFiles, pool: Option<&FmuPo
                 &case.assess,
                 &format!("case {}", case.id),
                 true,
-                match pool {
-                    Some(pool) => RunKind::SweepCase(pool),
-                    None => RunKind::SweepCaseUnpooled,
-                },
+                RunKind::SweepCase(pool),
             )?;
             simulation::require_completed(&run)?;
             let assessments = simulation::assess_case(&case.scenario, &run, &case.assess)?;
@@ -332,9 +329,8 @@ impl LocalExecutor {
         // side by side), so the environment's remembered wind and wave fields
         // (`WindField::generate_memoised`) serve them all; results go back in case order.
         let order = sharing_order(cases);
-        let ordered: Vec<&Case> = order.iter().map(|&i| &cases[i]).collect();
-        let results = parallel_map(&ordered, self.jobs, |case| {
-            let r = self.run_case(case);
+        let results = parallel_map(&order, self.jobs, |&i| {
+            let r = self.run_case(&cases[i]);
             on_done(&r);
             r
         });
